@@ -1,0 +1,40 @@
+"""The one message every device sends each control step: a twist, a gripper value and edge events."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class Event(enum.Flag):
+    """Edge-triggered requests from the operator; each fires once per press."""
+
+    NONE = 0
+    RESET = enum.auto()  # end the current episode early and start the next one
+    QUIT = enum.auto()  # end the session, keeping finished episodes
+    PAUSE = enum.auto()  # toggle pause
+    SWITCH_ARM = enum.auto()  # control the next arm (multi-arm scenes)
+
+
+@dataclass
+class Command:
+    """Operator intent for one control step, in the robot base frame.
+
+    ``twist`` is (dx, dy, dz, drx, dry, drz) in [-1, 1]; 1 means the per-step maximum (0.05 m,
+    0.5 rad). ``gripper`` is in [-1, 1], -1 open, +1 closed. ``target`` is an optional absolute
+    end-effector pose (x, y, z, qw, qx, qy, qz) for absolute-mode devices; when set it overrides
+    the twist. Devices own one Command and update it in place, so reading allocates nothing.
+    """
+
+    twist: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    gripper: float = -1.0
+    events: Event = Event.NONE
+    target: np.ndarray | None = None
+
+    def clear(self) -> None:
+        """Zero the motion and drop events; the gripper keeps its value."""
+        self.twist[:] = 0.0
+        self.events = Event.NONE
+        self.target = None

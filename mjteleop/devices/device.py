@@ -1,0 +1,66 @@
+"""The interface every input device implements; devices know nothing about MuJoCo."""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Mapping
+
+import numpy as np
+
+from mjteleop.command import Command
+
+Observation = Mapping[str, np.ndarray]
+
+
+class DeviceError(RuntimeError):
+    """A device cannot be opened or used (missing driver, no hardware, bad mapping)."""
+
+
+class Device(abc.ABC):
+    """Turns operator input into one :class:`Command` per control step.
+
+    Subclasses fill ``self.command`` in :meth:`read`. Sensitivities scale the linear and angular
+    parts of the twist before it is clipped to [-1, 1], the same for every device.
+    """
+
+    name: str = "device"
+
+    def __init__(self, pos_sensitivity: float = 1.0, rot_sensitivity: float = 1.0) -> None:
+        self.pos_sensitivity = float(pos_sensitivity)
+        self.rot_sensitivity = float(rot_sensitivity)
+        self.command = Command()
+
+    @abc.abstractmethod
+    def read(self, observation: Observation) -> Command:
+        """Return this step's command; ``observation`` is the task's low-dim observation dict."""
+
+    def reset(self) -> None:
+        """Start a new episode: gripper open, no motion, no pending events."""
+        self.command.clear()
+        self.command.gripper = -1.0
+
+    def close(self) -> None:
+        """Release the hardware; safe to call twice."""
+
+    @property
+    def connected(self) -> bool:
+        """Whether input can arrive now (a gamepad that was unplugged reports False)."""
+        return True
+
+    @property
+    def status(self) -> str:
+        """One short line for the status overlay."""
+        return self.name if self.connected else f"{self.name}: waiting for device"
+
+    def bindings(self) -> list[tuple[str, str]]:
+        """(control, effect) pairs, printed at start and shown as the help overlay."""
+        return []
+
+    def _set_twist(self, linear: np.ndarray | list[float], angular: np.ndarray | list[float]) -> None:
+        """Scale raw [-1, 1] input by the sensitivities and clip it into ``command.twist``."""
+        twist = self.command.twist
+        twist[:3] = linear
+        twist[3:] = angular
+        twist[:3] *= self.pos_sensitivity
+        twist[3:] *= self.rot_sensitivity
+        np.clip(twist, -1.0, 1.0, out=twist)

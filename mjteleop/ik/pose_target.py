@@ -1,0 +1,99 @@
+"""The end-effector pose the operator steers: twist integration, leash and workspace box."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+MAX_STEP_TRANSLATION = 0.05  # m per control step at |twist| = 1, as robosuite's OSC_POSE delta
+MAX_STEP_ROTATION = 0.5  # rad per control step at |twist| = 1
+
+
+@dataclass(frozen=True)
+class Workspace:
+    """An axis-aligned world-frame box that the target position never leaves."""
+
+    lower: np.ndarray = field(default_factory=lambda: np.full(3, -np.inf))
+    upper: np.ndarray = field(default_factory=lambda: np.full(3, np.inf))
+
+
+@dataclass
+class Leash:
+    """How far the target may run ahead of the real TCP before it is pulled back."""
+
+    distance: float = 0.06  # m
+    angle: float = 0.6  # rad
+
+
+class PoseTarget:
+    """World-frame target position and orientation (wxyz), moved by base-frame twists in place."""
+
+    def __init__(
+        self,
+        workspace: Workspace = Workspace(),
+        leash: Leash = Leash(),
+        max_translation: float = MAX_STEP_TRANSLATION,
+        max_rotation: float = MAX_STEP_ROTATION,
+    ) -> None:
+        self.workspace = workspace
+        self.leash = leash
+        self.position = np.zeros(3)
+        self.quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._base_rot = np.eye(3)
+        self._vec = np.zeros(3)
+        self._step = np.zeros(6)
+        self._scale = np.array([max_translation] * 3 + [max_rotation] * 3)
+        self._dquat = np.zeros(4)
+        self._tmp_quat = np.zeros(4)
+
+    def reset(self, position: np.ndarray, quat: np.ndarray, base_rotation: np.ndarray) -> None:
+        """Put the target on the given world pose; twists are read in the base frame given by
+        ``base_rotation`` (3x3, base to world)."""
+        self.position[:] = position
+        self.quat[:] = quat
+        self._base_rot[:] = base_rotation
+        self._clip_to_workspace()
+
+    def apply_twist(self, twist: np.ndarray) -> None:
+        """Move by a base-frame twist in [-1, 1]^6; rotation is about the TCP, in base axes."""
+        step = self._step
+        np.clip(twist[:6], -1.0, 1.0, out=step)
+        step *= self._scale
+        self.position += self._base_rot @ step[:3]
+        rotvec = self._base_rot @ step[3:]
+        angle = math.sqrt(rotvec @ rotvec)
+        if angle > 0.0:
+            rotvec /= angle
+            mujoco.mju_axisAngle2Quat(self._dquat, rotvec, angle)
+            mujoco.mju_mulQuat(self._tmp_quat, self._dquat, self.quat)
+            mujoco.mju_normalize4(self._tmp_quat)
+            self.quat[:] = self._tmp_quat
+        self._clip_to_workspace()
+
+    def set_pose(self, position: np.ndarray, quat: np.ndarray) -> None:
+        """Jump to an absolute world-frame pose (absolute-mode devices), then apply the box."""
+        self.position[:] = position
+        self.quat[:] = quat
+        mujoco.mju_normalize4(self.quat)
+        self._clip_to_workspace()
+
+    def apply_leash(self, tcp_pos: np.ndarray, tcp_quat: np.ndarray) -> None:
+        """Pull the target back to within the leash of the real TCP, so a blocked arm cannot wind up."""
+        offset = self._vec
+        np.subtract(self.position, tcp_pos, out=offset)
+        dist = math.sqrt(offset @ offset)
+        if dist > self.leash.distance:
+            offset *= self.leash.distance / dist
+            np.add(tcp_pos, offset, out=self.position)
+        mujoco.mju_subQuat(offset, self.quat, tcp_quat)
+        angle = math.sqrt(offset @ offset)
+        if angle > self.leash.angle:
+            offset *= self.leash.angle / angle
+            self.quat[:] = tcp_quat
+            mujoco.mju_quatIntegrate(self.quat, offset, 1.0)
+
+    def _clip_to_workspace(self) -> None:
+        np.clip(self.position, self.workspace.lower, self.workspace.upper, out=self.position)

@@ -1,0 +1,120 @@
+"""One mink differential-IK step: joint positions that move the TCP toward a pose target."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import daqp
+import mink
+import mujoco
+import numpy as np
+
+from mjteleop.sim.arm import Arm
+
+
+@dataclass(frozen=True)
+class IKSettings:
+    """Costs, limits and solver of the IK quadratic program."""
+
+    position_cost: float = 1.0
+    orientation_cost: float = 0.5
+    posture_cost: float = 5e-3  # pulls the null space toward the home pose
+    frame_lm_damping: float = 1e-4
+    damping: float = 1e-4
+    limit_margin: float = 0.02  # rad kept free of each joint limit
+    collision_margin: float = 0.005  # m kept between hand and obstacles
+    collision_detection: float = 0.05  # m at which the hand starts to feel obstacles
+
+
+class DifferentialIK:
+    """mink FrameTask + PostureTask under configuration, velocity and collision limits.
+
+    Works on its own kinematic model (usually :func:`kinematic_model` of the scene) and keeps
+    its own configuration: the joint targets it produced last. It never touches the simulation.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        arm: Arm,
+        dt: float,
+        settings: IKSettings = IKSettings(),
+        hand_geoms: Sequence[str] = (),
+        obstacle_geoms: Sequence[str] = (),
+    ) -> None:
+        self.model = model
+        self.arm = arm
+        self.dt = dt
+        self.settings = settings
+        self.configuration = mink.Configuration(model)
+        self.frame_task = mink.FrameTask(
+            model.site(arm.tcp_site_id).name,
+            "site",
+            position_cost=settings.position_cost,
+            orientation_cost=settings.orientation_cost,
+            lm_damping=settings.frame_lm_damping,
+        )
+        self.posture_task = mink.PostureTask(model, cost=settings.posture_cost)
+        posture = model.qpos0.copy()
+        posture[arm.qpos_adr] = arm.home_qpos
+        self.posture_task.set_target(posture)
+        velocities = {model.joint(j).name: v for j, v in zip(arm.joint_ids, arm.velocity_limits)}
+        self.limits: list[mink.Limit] = [
+            mink.ConfigurationLimit(model, min_distance_from_limits=settings.limit_margin),
+            mink.VelocityLimit(model, velocities),
+        ]
+        if hand_geoms and obstacle_geoms:
+            self.limits.append(
+                mink.CollisionAvoidanceLimit(
+                    model,
+                    [(list(hand_geoms), list(obstacle_geoms))],
+                    minimum_distance_from_collisions=settings.collision_margin,
+                    collision_detection_distance=settings.collision_detection,
+                )
+            )
+        self.tasks = [self.frame_task, self.posture_task]
+        self.failures = 0
+        self._target = mink.SE3.identity()
+        self._lower: np.ndarray | None = None
+
+    def reset(self, q: np.ndarray) -> None:
+        """Restart from the measured arm joint positions."""
+        qpos = self.configuration.q.copy()
+        qpos[self.arm.qpos_adr] = np.clip(q, *self.arm.joint_range.T)
+        self.configuration.update(qpos)
+        self.failures = 0
+
+    def solve(self, position: np.ndarray, quat: np.ndarray) -> np.ndarray:
+        """One QP toward the world-frame target; returns the new arm joint targets.
+
+        A QP without a solution (mink's NoSolutionFound case) or a non-finite one keeps the
+        previous targets and counts a failure instead of raising into the control loop.
+        """
+        wxyz_xyz = self._target.wxyz_xyz
+        wxyz_xyz[:4] = quat
+        wxyz_xyz[4:] = position
+        self.frame_task.set_target(self._target)
+        # mink builds the QP; daqp (qpsolvers' daqp backend, called directly) solves it, which
+        # halves the per-step overhead of mink.solve_ik without changing the problem.
+        problem = mink.build_ik(self.configuration, self.tasks, self.dt, self.settings.damping, self.limits)
+        if problem.G is None:
+            delta, exitflag = np.linalg.solve(problem.P, -problem.q), 1
+        else:
+            delta, _, exitflag, _ = daqp.solve(problem.P, problem.q, problem.G, problem.h, self._lower_bound(problem.h.size))
+        if exitflag < 1 or not np.all(np.isfinite(delta)):
+            self.failures += 1
+            return self.joint_targets
+        self.configuration.integrate_inplace(delta / self.dt, self.dt)
+        return self.joint_targets
+
+    def _lower_bound(self, rows: int) -> np.ndarray:
+        """mink's inequalities are one-sided (G dq <= h); daqp wants a lower bound too."""
+        if self._lower is None or self._lower.size != rows:
+            self._lower = np.full(rows, -1e30)
+        return self._lower
+
+    @property
+    def joint_targets(self) -> np.ndarray:
+        """The arm's joint targets (a view into the IK configuration)."""
+        return self.configuration.q[self.arm.qpos_adr]

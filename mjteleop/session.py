@@ -1,0 +1,164 @@
+"""The episode loop: device -> command -> IK -> simulation -> recorder, paced and displayed."""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Protocol, TextIO
+
+import numpy as np
+from loop_rate_limiters import RateLimiter
+
+from mjteleop.command import Event
+from mjteleop.devices.device import Device
+from mjteleop.env import TeleopEnv
+
+STEPS_AFTER_SUCCESS = 10  # robosuite's collector keeps stepping this long after first success
+
+
+@dataclass
+class EpisodeResult:
+    """What one episode did."""
+
+    index: int
+    seed: int | None
+    success: bool
+    steps: int
+    wall_time: float
+    ended_by: str  # "success", "horizon", "reset", "quit"
+
+
+@dataclass
+class LoopStatus:
+    """What the display shows about the running session."""
+
+    episode: int = 0
+    step: int = 0
+    success: bool = False
+    paused: bool = False
+    recording: bool = False
+    realtime_factor: float = 0.0
+    behind: bool = False
+    episodes_kept: int = 0
+    messages: list[str] = field(default_factory=list)
+
+
+class Recorder(Protocol):
+    """Receives every step of every episode; decides what is kept (see mjteleop.data)."""
+
+    def begin(self, env: TeleopEnv, seed: int | None) -> None: ...
+    def record(self, action: np.ndarray) -> None: ...
+    def observe(self) -> None: ...
+    def end(self, result: EpisodeResult) -> bool: ...
+
+
+class Display(Protocol):
+    """Shows the simulation; ``render`` returns False when the user closed it."""
+
+    def render(self, status: LoopStatus) -> bool: ...
+
+
+class Session:
+    """Runs episodes of ``env`` driven by ``device``, like robosuite's demonstration collector.
+
+    Each episode: reset, teleoperate, and once the task succeeds run ``STEPS_AFTER_SUCCESS``
+    more steps. The device's RESET ends an episode early, QUIT ends the session (finished
+    episodes are kept), PAUSE freezes the simulation while input is still read.
+    """
+
+    def __init__(
+        self,
+        env: TeleopEnv,
+        device: Device,
+        max_fr: float = 20.0,
+        recorder: Recorder | None = None,
+        display: Display | None = None,
+        log: TextIO = sys.stdout,
+    ) -> None:
+        self.env = env
+        self.device = device
+        self.max_fr = max_fr
+        self.recorder = recorder
+        self.display = display
+        self.log = log
+        self.status = LoopStatus(recording=recorder is not None)
+        self.quit = False
+        self._action = np.zeros(7)
+
+    def run(self, episodes: int | None, seed: int | None = 0) -> list[EpisodeResult]:
+        """Run ``episodes`` episodes (None: until quit) with seeds ``seed``, ``seed + 1``, ..."""
+        results: list[EpisodeResult] = []
+        index = 0
+        while not self.quit and (episodes is None or index < episodes):
+            episode_seed = None if seed is None else seed + index
+            result = self.run_episode(index, episode_seed)
+            if result.ended_by == "quit" and result.steps == 0:
+                break
+            results.append(result)
+            kept = self.recorder.end(result) if self.recorder is not None else False
+            self.status.episodes_kept += int(kept)
+            note = ", kept" if kept else (", discarded" if self.recorder is not None else "")
+            print(
+                f"episode {index}: {'success' if result.success else 'failure'} in {result.steps} steps "
+                f"({result.ended_by}{note})",
+                file=self.log,
+                flush=True,
+            )
+            index += 1
+        return results
+
+    def run_episode(self, index: int, seed: int | None) -> EpisodeResult:
+        """One episode from reset to success + 10 steps, the horizon, a reset or quit."""
+        env, device, status, action = self.env, self.device, self.status, self._action
+        obs = env.reset(seed)
+        device.reset()
+        if self.recorder is not None:
+            self.recorder.begin(env, seed)
+        status.episode, status.step, status.success, status.paused = index, 0, False, False
+        limiter = RateLimiter(self.max_fr, warn=False) if self.max_fr > 0 else None
+        start = time.perf_counter()
+        success_seen, countdown, ended_by = False, STEPS_AFTER_SUCCESS, "horizon"
+        late_steps = 0
+        while env.steps < env.task.horizon:
+            command = device.read(obs)
+            events = command.events
+            if events & Event.QUIT:
+                self.quit, ended_by = True, "quit"
+                break
+            if events & Event.RESET:
+                ended_by = "reset"
+                break
+            if events & Event.PAUSE:
+                status.paused = not status.paused
+            if not status.paused:
+                action[:6] = command.twist
+                action[6] = command.gripper
+                if self.recorder is not None:
+                    self.recorder.record(action)
+                obs = env.step(action, command.target)
+                if self.recorder is not None:
+                    self.recorder.observe()
+                status.step = env.steps
+                if not success_seen and env.success():
+                    success_seen = status.success = True
+                if success_seen:
+                    countdown -= 1
+                    if countdown <= 0:
+                        ended_by = "success"
+                        break
+            if self.display is not None and not self.display.render(status):
+                self.quit, ended_by = True, "quit"
+                break
+            if limiter is not None:
+                limiter.sleep()
+                if limiter.slack < -0.1 * limiter.period:
+                    late_steps += 1
+                    if late_steps == 20 and not status.behind:
+                        status.behind = True
+                        print(f"warning: the loop is falling behind real time at {self.max_fr:g} Hz", file=sys.stderr)
+                else:
+                    late_steps = 0
+            elapsed = time.perf_counter() - start
+            status.realtime_factor = env.steps * env.control_dt / elapsed if elapsed > 0 else 0.0
+        return EpisodeResult(index, seed, success_seen, env.steps, time.perf_counter() - start, ended_by)

@@ -1,0 +1,44 @@
+"""How a robot sits in a scene: its TCP site, joint velocity limits and the hand the IK protects."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+
+from mjteleop.sim.arm import Arm, subtree
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Names that tie a robot model to mjteleop; everything else is inferred from the model."""
+
+    name: str
+    tcp_site: str
+    velocity_limits: tuple[float, ...] | None = None
+    joints: tuple[str, ...] | None = None
+    gripper_actuator: str | None = None
+
+    def arm(self, model: mujoco.MjModel) -> Arm:
+        """Resolve this robot's arm in a compiled scene."""
+        return Arm.find(
+            model,
+            self.tcp_site,
+            joints=self.joints,
+            gripper_actuator=self.gripper_actuator,
+            velocity_limits=self.velocity_limits,
+        )
+
+
+def hand_geoms(model: mujoco.MjModel, arm: Arm) -> list[str]:
+    """Named colliding geoms on the last arm link and below: what the IK keeps off the table."""
+    bodies = subtree(model, int(model.jnt_bodyid[arm.joint_ids[-1]]))
+    return [
+        model.geom(g).name
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] in bodies and model.geom(g).name and (model.geom_contype[g] or model.geom_conaffinity[g])
+    ]
+
+
+# The bundled Panda (models/panda.xml) as the scenes attach it, with Franka's velocity limits.
+PANDA = Robot("panda", "robot0_tcp", velocity_limits=(2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61))

@@ -1,0 +1,134 @@
+"""What every task provides: seeded reset, success check, staged reward and object observations."""
+
+from __future__ import annotations
+
+import abc
+from typing import Any, ClassVar
+
+import mujoco
+import numpy as np
+
+from mjteleop.sim.arm import Arm, actuator_joints
+
+TaskParams = dict[str, Any]  # JSON-able per-episode parameters (sizes, poses), stored with the episode
+
+
+def xyzw(wxyz: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """MuJoCo's (w, x, y, z) quaternion as robosuite's (x, y, z, w), written into ``out``."""
+    out[:3] = wxyz[1:]
+    out[3] = wxyz[0]
+    return out
+
+
+def yaw_quat(yaw: float) -> np.ndarray:
+    """Quaternion (wxyz) of a rotation by ``yaw`` about world z."""
+    return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+
+
+class FreeObject:
+    """A free-floating rigid body of the scene: its geom, joint addresses and pose views."""
+
+    def __init__(self, model: mujoco.MjModel, body: str, geom: str) -> None:
+        self.body_id = model.body(body).id
+        self.geom_id = model.geom(geom).id
+        joint = model.body_jntadr[self.body_id]
+        self.qpos_adr = int(model.jnt_qposadr[joint])
+        self.dof_adr = int(model.jnt_dofadr[joint])
+
+    def place(self, data: mujoco.MjData, position: np.ndarray, quat: np.ndarray) -> None:
+        """Put the object at rest at a world pose."""
+        data.qpos[self.qpos_adr : self.qpos_adr + 3] = position
+        data.qpos[self.qpos_adr + 3 : self.qpos_adr + 7] = quat
+        data.qvel[self.dof_adr : self.dof_adr + 6] = 0.0
+
+    def position(self, data: mujoco.MjData) -> np.ndarray:
+        """World position of the body (a view, current after kinematics)."""
+        return data.xpos[self.body_id]
+
+    def quat(self, data: mujoco.MjData) -> np.ndarray:
+        """World orientation of the body, wxyz (a view)."""
+        return data.xquat[self.body_id]
+
+    def resize_box(self, model: mujoco.MjModel, half_sizes: np.ndarray) -> None:
+        """Set the box's half sizes in place, with the bounds collision detection derives from them."""
+        size = model.geom_size[self.geom_id]
+        size[:] = half_sizes
+        model.geom_rbound[self.geom_id] = np.sqrt(size[0] * size[0] + size[1] * size[1] + size[2] * size[2])
+        model.geom_aabb[self.geom_id, 3:] = size
+
+
+class Gripper:
+    """Which geoms belong to each finger, for robosuite's grasp test (every finger touches)."""
+
+    def __init__(self, model: mujoco.MjModel, arm: Arm) -> None:
+        self.fingers: list[np.ndarray] = []
+        if arm.gripper_actuator_id >= 0:
+            for joint in actuator_joints(model, arm.gripper_actuator_id):
+                body = model.jnt_bodyid[joint]
+                self.fingers.append(np.flatnonzero(model.geom_bodyid == body))
+
+    def grasping(self, data: mujoco.MjData, geom_id: int) -> bool:
+        """True when every finger has a contact with ``geom_id``."""
+        if not self.fingers or data.ncon == 0:
+            return False
+        contact = data.contact
+        g1, g2 = contact.geom1, contact.geom2
+        touching = np.concatenate((g2[g1 == geom_id], g1[g2 == geom_id]))
+        return all(np.isin(finger, touching).any() for finger in self.fingers)
+
+
+class Task(abc.ABC):
+    """A manipulation task on one of the bundled table scenes; robosuite's names and numbers."""
+
+    name: ClassVar[str]  # robosuite's environment name, e.g. "Lift"
+    scene: ClassVar[str]  # bundled scene file stem, e.g. "lift"
+    horizon: ClassVar[int] = 1000
+    table_height: ClassVar[float] = 0.8
+    object_keys: ClassVar[tuple[str, ...]]  # observation keys concatenated into "object"
+
+    def __init__(self, model: mujoco.MjModel, arm: Arm) -> None:
+        self.arm = arm
+        self.gripper = Gripper(model, arm)
+
+    @abc.abstractmethod
+    def sample(self, rng: np.random.Generator) -> TaskParams:
+        """Draw this episode's parameters (object sizes, positions, yaws)."""
+
+    @abc.abstractmethod
+    def apply(self, model: mujoco.MjModel, params: TaskParams) -> None:
+        """Apply the parameters that live in the model (sizes); replay calls this too."""
+
+    @abc.abstractmethod
+    def place(self, data: mujoco.MjData, params: TaskParams) -> None:
+        """Put the objects at their initial poses."""
+
+    @abc.abstractmethod
+    def success(self, data: mujoco.MjData) -> bool:
+        """robosuite's success check for this task."""
+
+    @abc.abstractmethod
+    def reward(self, data: mujoco.MjData) -> float:
+        """robosuite-style staged shaped reward, normalised so success gives 1."""
+
+    def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
+        """Write the object observations, and their concatenation "object", into ``obs`` in place."""
+        self._observe(data, eef_pos, obs)
+        start = 0
+        for key in self.object_keys:
+            n = obs[key].size
+            obs["object"][start : start + n] = obs[key]
+            start += n
+
+    @abc.abstractmethod
+    def _observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
+        """Write each object observation key into ``obs`` in place."""
+
+    def observation_shapes(self) -> dict[str, int]:
+        """Sizes of this task's object observation keys, including the concatenated "object"."""
+        shapes = dict(self._shapes())
+        shapes["object"] = sum(shapes[k] for k in self.object_keys)
+        return shapes
+
+    @abc.abstractmethod
+    def _shapes(self) -> dict[str, int]:
+        """Sizes of each object observation key."""

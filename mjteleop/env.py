@@ -5,6 +5,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjteleop.errors import MjteleopError
 from mjteleop.ik.kinematic_model import kinematic_model
 from mjteleop.ik.pose_target import Leash, Workspace
 from mjteleop.ik.solver import IKSettings
@@ -23,7 +24,7 @@ TABLE_WORKSPACE = Workspace(lower=np.array([-0.45, -0.45, 0.81]), upper=np.array
 TABLE_OBSTACLES = ("table_collision",)
 
 
-class UnknownTaskError(ValueError):
+class UnknownTaskError(MjteleopError):
     """The task name is not one of :data:`mjteleop.tasks.TASKS`."""
 
 
@@ -83,12 +84,13 @@ class TeleopEnv:
     def reset_to(self, params: TaskParams) -> dict[str, np.ndarray]:
         """Start an episode with given task parameters (replay uses this)."""
         model, data = self.model, self.data
+        self.task.apply(model, params)
+        mujoco.mj_setConst(model, data)  # refresh the constants derived from what apply() changed
         if self.home_key >= 0:
             mujoco.mj_resetDataKeyframe(model, data, self.home_key)
         else:
             mujoco.mj_resetData(model, data)
             data.qpos[self.arm.qpos_adr] = self.arm.home_qpos
-        self.task.apply(model, params)
         self.task.place(data, params)
         mujoco.mj_forward(model, data)
         self.driver.reset(self.ik.reset(data), gripper=-1.0)
@@ -105,6 +107,11 @@ class TeleopEnv:
         self.steps += 1
         self._observe()
         return self.obs
+
+    def episode_xml(self) -> str:
+        """The self-contained MJCF of the current episode (robosuite's ``model_file``)."""
+        self.task.write_spec(self.scene.spec, self.params)
+        return self.scene.to_xml()
 
     def success(self) -> bool:
         """The task's success check on the current state."""

@@ -1,5 +1,38 @@
-"""Input devices: each turns operator input into a :class:`~mjteleop.command.Command`."""
+"""Input devices: each turns operator input into a :class:`~mjteleop.command.Command`.
+
+Devices are imported lazily by :func:`make_device`, so a session pays only for the one it uses
+and optional extras (hidapi, pynput, OpenCV) are needed only by their own device.
+"""
+
+from __future__ import annotations
+
+from typing import Any
 
 from mjteleop.devices.device import Device, DeviceError, Observation
 
-__all__ = ["Device", "DeviceError", "Observation"]
+DEVICES = ("scripted", "xbox", "gamepad", "keyboard", "spacemouse", "mouse", "marker")
+
+
+def make_device(
+    name: str,
+    *,
+    task: str = "lift",
+    seed: int | None = 0,
+    pos_sensitivity: float = 1.0,
+    rot_sensitivity: float = 1.0,
+    **options: Any,
+) -> Device:
+    """Open the device called ``name``; ``options`` are that device's own settings."""
+    sensitivity = {"pos_sensitivity": pos_sensitivity, "rot_sensitivity": rot_sensitivity}
+    if name == "scripted":
+        from mjteleop.devices.scripted import ScriptedExpert
+
+        return ScriptedExpert(task, seed=seed, **sensitivity)
+    if name in ("xbox", "gamepad"):
+        from mjteleop.devices.gamepad import Gamepad
+
+        return Gamepad(by_type=name == "gamepad", mapping_file=options.get("mapping"), **sensitivity)
+    raise DeviceError(f"unknown device {name!r}; choose one of: {', '.join(DEVICES)}")
+
+
+__all__ = ["DEVICES", "Device", "DeviceError", "Observation", "make_device"]

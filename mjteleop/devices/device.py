@@ -8,11 +8,12 @@ from collections.abc import Mapping
 import numpy as np
 
 from mjteleop.command import Command
+from mjteleop.errors import MjteleopError
 
 Observation = Mapping[str, np.ndarray]
 
 
-class DeviceError(RuntimeError):
+class DeviceError(MjteleopError):
     """A device cannot be opened or used (missing driver, no hardware, bad mapping)."""
 
 

@@ -5,10 +5,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjteleop.errors import MjteleopError
 from mjteleop.sim.arm import Arm
 
 
-class ActuationError(ValueError):
+class ActuationError(MjteleopError):
     """The arm's actuators cannot take joint position targets."""
 
 

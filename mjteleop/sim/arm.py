@@ -8,11 +8,13 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from mjteleop.errors import MjteleopError
+
 _ARM_JOINT_TYPES = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 DEFAULT_VELOCITY_LIMIT = np.pi  # rad/s, for joints whose model gives none
 
 
-class ArmSpecError(ValueError):
+class ArmSpecError(MjteleopError):
     """The model has no arm matching the requested names, or the arm is ambiguous."""
 
 

@@ -7,8 +7,10 @@ from pathlib import Path
 
 import mujoco
 
+from mjteleop.errors import MjteleopError
 
-class SceneError(ValueError):
+
+class SceneError(MjteleopError):
     """A scene file is missing or does not compile."""
 
 

@@ -36,6 +36,9 @@ class Lift(Task):
     def apply(self, model: mujoco.MjModel, params: TaskParams) -> None:
         self.cube.resize_box(model, np.asarray(params["cube_half_size"]))
 
+    def write_spec(self, spec: mujoco.MjSpec, params: TaskParams) -> None:
+        spec.geom("cube_g0").size = params["cube_half_size"]
+
     def place(self, data: mujoco.MjData, params: TaskParams) -> None:
         x, y = params["cube_xy"]
         z = self.table_height + params["cube_half_size"][2]

@@ -50,11 +50,16 @@ class FreeObject:
         return data.xquat[self.body_id]
 
     def resize_box(self, model: mujoco.MjModel, half_sizes: np.ndarray) -> None:
-        """Set the box's half sizes in place, with the bounds collision detection derives from them."""
+        """Set the box's half sizes in place, with the bounds collision detection derives from them.
+
+        The box must be the body's only geom, centred on it. Size-derived constants such as
+        ``dof_length`` are refreshed by ``mj_setConst``, which the environment runs after this.
+        """
         size = model.geom_size[self.geom_id]
         size[:] = half_sizes
         model.geom_rbound[self.geom_id] = np.sqrt(size[0] * size[0] + size[1] * size[1] + size[2] * size[2])
         model.geom_aabb[self.geom_id, 3:] = size
+        model.bvh_aabb[model.body_bvhadr[self.body_id], 3:] = size
 
 
 class Gripper:
@@ -97,6 +102,9 @@ class Task(abc.ABC):
     @abc.abstractmethod
     def apply(self, model: mujoco.MjModel, params: TaskParams) -> None:
         """Apply the parameters that live in the model (sizes); replay calls this too."""
+
+    def write_spec(self, spec: mujoco.MjSpec, params: TaskParams) -> None:
+        """Write the model-side parameters into ``spec``, so its XML describes this episode."""
 
     @abc.abstractmethod
     def place(self, data: mujoco.MjData, params: TaskParams) -> None:

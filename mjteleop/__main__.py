@@ -1,0 +1,5 @@
+"""``python -m mjteleop`` runs the command line."""
+
+from mjteleop.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Showing the simulation: the native viewer, the offscreen renderer and video files."""

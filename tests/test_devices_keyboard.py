@@ -1,0 +1,260 @@
+"""Keyboard device in a real X window under Xvfb, keys driven with xdotool key down / key up."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from mjteleop.command import Event
+from mjteleop.devices.device import DeviceError
+from mjteleop.devices.gamepad_mapping import MappingError
+from mjteleop.devices.keyboard import DEFAULT_BINDINGS, load_bindings
+
+CONTROL_DT = 0.05  # one control step at the default 20 Hz
+X, Y, Z, ROLL, PITCH, YAW = range(6)
+
+
+def viewer_keys() -> set[str]:
+    """Keys the MuJoCo viewer (simulate) acts on, as binding names.
+
+    Render/visualisation flag shortcuts come from mujoco's own tables; the rest are simulate's
+    key handler and UI shortcuts (mujoco simulate/simulate.cc): Space run/pause, Backspace
+    reset (#259), Tab/Shift-Tab UI panels (#258), Esc free camera, Left/Right step, Page Up
+    select parent, F1-F7 panels/frames/labels (#290-296), [ ] cameras, - = speed, 0-5 geom
+    groups and Shift+0-5 site groups. Ctrl/Alt+letter shortcuts are covered by the letters.
+    """
+    mujoco = pytest.importorskip("mujoco")
+    keys = {entry[2].lower() for entry in (*mujoco.mjVISSTRING, *mujoco.mjRNDSTRING) if entry[2]}
+    keys |= {"space", "backspace", "tab", "esc", "left", "right", "page_up", "[", "]", "-", "="}
+    keys |= {f"f{i}" for i in range(1, 8)} | {str(i) for i in range(6)}
+    return keys | {f"shift+{k}" for k in ("tab", *map(str, range(6)))}
+
+
+def test_default_bindings_avoid_every_viewer_key():
+    taken = viewer_keys()
+    assert set("abcdefghijklmnopqrstuvwxyz") <= taken  # the viewer really uses every letter
+    used = {b.source for b in DEFAULT_BINDINGS.axes.values()}
+    used |= {b.negative for b in DEFAULT_BINDINGS.axes.values()}
+    used |= set(DEFAULT_BINDINGS.buttons.values()) - {""}
+    assert len(used) == 17
+    assert used.isdisjoint(taken)
+    assert {k.removeprefix("shift+") for k in used}.isdisjoint(taken)
+
+
+def test_keyboard_mapping_file_errors_name_the_key(tmp_path):
+    path = tmp_path / "keys.toml"
+    path.write_text("[axes.x]\nsource = 'pageup'\n")
+    with pytest.raises(MappingError, match=r"^keys\.toml: axes\.x\.source: unknown input 'pageup'$"):
+        load_bindings(path)
+    path.write_text("expo = 0.3\n")
+    with pytest.raises(MappingError, match=r"^keys\.toml: unknown key expo \(expected one of axes, buttons\)$"):
+        load_bindings(path)
+    path.write_text("[buttons]\ngripper = 'shift+Q'\n")
+    with pytest.raises(MappingError, match=r"^keys\.toml: buttons\.gripper: unknown button 'shift\+Q'$"):
+        load_bindings(path)
+    path.write_text("[axes.z]\nsource = 'shift+f9'\nnegative = 'f10'\n[buttons]\nreset = 'insert'\n")
+    bindings = load_bindings(path)
+    assert (bindings.axes["z"].source, bindings.axes["z"].negative) == ("shift+f9", "f10")
+    assert bindings.buttons["reset"] == "insert" and bindings.buttons["gripper"] == "enter"
+
+
+def test_missing_pynput_is_a_one_line_device_error(monkeypatch):
+    from mjteleop.devices.keyboard import Keyboard
+
+    monkeypatch.setitem(sys.modules, "pynput", None)
+    with pytest.raises(DeviceError, match=r"^the keyboard needs pynput: pip install 'mjteleop\[keyboard\]'$"):
+        Keyboard()
+
+
+def test_no_display_is_a_one_line_device_error():
+    if sys.platform != "linux":
+        pytest.skip("the X display requirement is Linux-only")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    script = textwrap.dedent("""
+        from mjteleop.devices.device import DeviceError
+        from mjteleop.devices.keyboard import Keyboard
+        try:
+            Keyboard()
+        except DeviceError as error:
+            print(error)
+    """)
+    result = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("keyboard input unavailable (pynput: ")
+
+
+# -- real window under Xvfb --------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def x_window():
+    """An Xvfb server with one mapped, focused X window; yields the python-xlib display."""
+    missing = [tool for tool in ("Xvfb", "xdotool") if shutil.which(tool) is None]
+    if missing:
+        pytest.skip(f"needs {' and '.join(missing)} (apt packages xvfb, xdotool) for a real X window")
+    read_fd, write_fd = os.pipe()
+    server = subprocess.Popen(["Xvfb", "-displayfd", str(write_fd), "-screen", "0", "320x240x24", "-nolisten", "tcp"],
+                              pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write_fd)
+    with os.fdopen(read_fd) as pipe:
+        number = pipe.readline().strip()
+    old_display = os.environ.get("DISPLAY")
+    os.environ["DISPLAY"] = f":{number}"
+    from Xlib import X, display
+
+    conn = display.Display(os.environ["DISPLAY"])
+    screen = conn.screen()
+    window = screen.root.create_window(0, 0, 200, 100, 0, screen.root_depth,
+                                       event_mask=X.KeyPressMask | X.KeyReleaseMask)
+    window.set_wm_name("mjteleop keyboard test")
+    window.map()
+    conn.sync()
+    window.set_input_focus(X.RevertToParent, X.CurrentTime)
+    conn.sync()
+    yield conn, window
+    # pynput's X11 listener leaves its RECORD wait only on the next key event: send one so the
+    # stopped listeners end before the server goes away.
+    subprocess.run(["xdotool", "key", "shift"], check=True, timeout=10)
+    time.sleep(0.2)
+    conn.close()
+    server.terminate()
+    server.wait(timeout=10)
+    if old_display is None:
+        os.environ.pop("DISPLAY", None)
+    else:
+        os.environ["DISPLAY"] = old_display
+
+
+def xdotool(*args: str) -> None:
+    subprocess.run(["xdotool", *args], check=True, timeout=10)
+
+
+def window_key_events(conn) -> list[str]:
+    """Key events the focused window itself received since the last call."""
+    from Xlib import X
+
+    conn.sync()
+    kinds = []
+    while conn.pending_events():
+        event = conn.next_event()
+        if event.type in (X.KeyPress, X.KeyRelease):
+            kinds.append("press" if event.type == X.KeyPress else "release")
+    return kinds
+
+
+def read_until(device, predicate, timeout: float = 1.0) -> float:
+    """Read every millisecond until ``predicate(command)``; returns the seconds it took."""
+    start = time.perf_counter()
+    while not predicate(device.read({})):
+        if time.perf_counter() - start > timeout:
+            raise AssertionError("condition not reached")
+        time.sleep(0.001)
+    return time.perf_counter() - start
+
+
+@pytest.fixture
+def keyboard(x_window):
+    from mjteleop.devices.keyboard import Keyboard
+
+    device = Keyboard()
+    window_key_events(x_window[0])
+    yield device
+    device.close()
+
+
+def test_held_key_moves_and_release_stops_within_one_step(x_window, keyboard):
+    conn, _ = x_window
+    assert not keyboard.read({}).twist.any()
+
+    xdotool("keydown", "Up")
+    press_latency = read_until(keyboard, lambda c: c.twist[X] == 1.0)
+    samples = []
+    end = time.perf_counter() + 1.2  # past X's auto-repeat delay: repeats must not matter
+    while time.perf_counter() < end:
+        samples.append(keyboard.read({}).twist.copy())
+        time.sleep(CONTROL_DT)
+    xdotool("keyup", "Up")
+    time.sleep(CONTROL_DT)  # the release happened at most one control step before this read
+    after_release = keyboard.read({}).twist.copy()
+
+    assert all(s[X] == 1.0 and not s[1:].any() for s in samples), samples
+    assert not after_release.any()
+    assert press_latency < CONTROL_DT
+
+    xdotool("keydown", "Up")
+    read_until(keyboard, lambda c: c.twist[X] == 1.0)
+    xdotool("keyup", "Up")
+    release_latency = read_until(keyboard, lambda c: not c.twist.any())
+    assert release_latency < CONTROL_DT
+    print(f"keyboard latency: press {press_latency * 1e3:.1f} ms, release {release_latency * 1e3:.1f} ms")
+
+    events = window_key_events(conn)  # the keys went to the focused window as well
+    assert events[0] == "press" and events[-1] == "release"
+
+
+def test_each_default_motion_key(x_window, keyboard):
+    expected = {
+        "Down": (X, -1.0), "Delete": (Y, 1.0), "Next": (Y, -1.0), "Home": (Z, 1.0), "End": (Z, -1.0),
+        "shift+Up": (ROLL, 1.0), "shift+Down": (ROLL, -1.0), "shift+Delete": (PITCH, 1.0),
+        "shift+Next": (PITCH, -1.0), "shift+Home": (YAW, 1.0), "shift+End": (YAW, -1.0),
+    }
+    for key, (axis, value) in expected.items():
+        xdotool("keydown", key)
+        read_until(keyboard, lambda c: c.twist[axis] == value)
+        twist = keyboard.read({}).twist.copy()
+        xdotool("keyup", key)
+        read_until(keyboard, lambda c: not c.twist.any())
+        others = [i for i in range(6) if i != axis]
+        assert not twist[others].any(), (key, twist)
+
+
+def test_action_keys_fire_once_per_press_despite_auto_repeat(x_window, keyboard):
+    xdotool("keydown", "Return")
+    read_until(keyboard, lambda c: c.gripper == 1.0)
+    time.sleep(0.8)  # held past X's auto-repeat delay (660 ms)
+    assert keyboard.read({}).gripper == 1.0
+    xdotool("keyup", "Return")
+    time.sleep(CONTROL_DT)
+    assert keyboard.read({}).gripper == 1.0
+    xdotool("key", "Return")
+    read_until(keyboard, lambda c: c.gripper == -1.0)
+
+    for key, event in (("9", Event.RESET), ("8", Event.PAUSE), ("7", Event.SWITCH_ARM), ("F12", Event.QUIT)):
+        xdotool("keydown", key)
+        seen = Event.NONE
+        deadline = time.perf_counter() + 0.8
+        fired = 0
+        while time.perf_counter() < deadline:  # held past the auto-repeat delay: one event
+            events = keyboard.read({}).events
+            fired += events != Event.NONE
+            seen |= events
+            time.sleep(CONTROL_DT)
+        xdotool("keyup", key)
+        assert (seen, fired) == (event, 1), key
+
+
+def test_mapping_file_rebinds_keys(x_window, tmp_path):
+    from mjteleop.devices.keyboard import Keyboard
+
+    path = tmp_path / "keys.json"
+    path.write_text('{"axes": {"x": {"source": "i", "negative": "k", "gain": 0.5}}, "buttons": {"gripper": "g"}}')
+    device = Keyboard(mapping_file=path)
+    try:
+        xdotool("keydown", "i")
+        read_until(device, lambda c: c.twist[X] == 0.5)
+        xdotool("keyup", "i")
+        read_until(device, lambda c: not c.twist.any())
+        xdotool("key", "g")
+        read_until(device, lambda c: c.gripper == 1.0)
+        xdotool("key", "Return")  # no longer the gripper key
+        time.sleep(2 * CONTROL_DT)
+        assert device.read({}).gripper == 1.0
+    finally:
+        device.close()

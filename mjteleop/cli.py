@@ -75,6 +75,17 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--mapping", default=None, help="gamepad or keyboard mapping file (TOML or JSON)")
 
 
+def _devices_command(args: argparse.Namespace) -> int:
+    from mjteleop.devices.gamepad import list_controllers
+
+    controllers = list_controllers()
+    if not controllers:
+        print("no game controllers or joysticks found")
+    for info in controllers:
+        print(info.line())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser (also used to render --help)."""
     parser = _Parser(
@@ -87,6 +98,8 @@ def build_parser() -> argparse.ArgumentParser:
     commands.required = True
     for task in ("lift", "stack"):
         _add_task_parser(commands, task)
+    devices = commands.add_parser("devices", help="list connected game controllers as SDL sees them")
+    devices.set_defaults(func=_devices_command)
     return parser
 
 

@@ -417,3 +417,16 @@ def test_sdl_leaves_sigterm_to_python():
         print("SDL swallowed SIGTERM")
     """)
     assert result.returncode == -signal.SIGTERM, result.stdout + result.stderr
+
+
+def test_cli_devices_lists_connected_controllers(pads, capsys):
+    from mjteleop.cli import main
+
+    assert main(["devices"]) == 0
+    assert capsys.readouterr().out == "no game controllers or joysticks found\n"
+    pads(name="Xbox pad")
+    pads(name="Acme stick", vendor_id=0x1234, product_id=0x5678, joystick_type=4)
+    assert main(["devices"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("0: Xbox pad (type xbox360, guid ff00") and lines[0].endswith(", mapped)")
+    assert lines[1].startswith("1: Acme stick (type virtual, guid ") and lines[1].endswith(", no SDL mapping)")

@@ -32,6 +32,14 @@ def make_device(
         from mjteleop.devices.gamepad import Gamepad
 
         return Gamepad(by_type=name == "gamepad", mapping_file=options.get("mapping"), **sensitivity)
+    if name == "keyboard":
+        from mjteleop.devices.keyboard import Keyboard
+
+        return Keyboard(mapping_file=options.get("mapping"), **sensitivity)
+    if name == "spacemouse":
+        from mjteleop.devices.spacemouse import SpaceMouse
+
+        return SpaceMouse(**sensitivity)
     raise DeviceError(f"unknown device {name!r}; choose one of: {', '.join(DEVICES)}")
 
 

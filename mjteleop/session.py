@@ -74,14 +74,14 @@ class Session:
         max_fr: float = 20.0,
         recorder: Recorder | None = None,
         display: Display | None = None,
-        log: TextIO = sys.stdout,
+        log: TextIO | None = None,
     ) -> None:
         self.env = env
         self.device = device
         self.max_fr = max_fr
         self.recorder = recorder
         self.display = display
-        self.log = log
+        self.log = log  # None: whatever sys.stdout is when a line is printed
         self.status = LoopStatus(recording=recorder is not None)
         self.quit = False
         self._action = np.zeros(7)
@@ -102,7 +102,7 @@ class Session:
             print(
                 f"episode {index}: {'success' if result.success else 'failure'} in {result.steps} steps "
                 f"({result.ended_by}{note})",
-                file=self.log,
+                file=self.log or sys.stdout,
                 flush=True,
             )
             index += 1

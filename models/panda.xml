@@ -14,7 +14,9 @@
 
   <default>
     <default class="panda">
-      <joint armature="0.1" damping="1" frictionloss="0.1"/>
+      <!-- Joint limits engage 0.02 rad early and stiffly, so contact loads beyond the torque limits
+           cannot push a joint past its published range. -->
+      <joint armature="0.1" damping="1" frictionloss="0.1" margin="0.02" solreflimit="0.004 1"/>
       <position forcerange="-87 87" kp="4500" kv="450"/>
       <geom contype="1" conaffinity="0" group="0" density="0" condim="3"/>
       <default class="white">
@@ -27,7 +29,7 @@
         <position forcerange="-12 12" kp="2000" kv="200"/>
       </default>
       <default class="finger">
-        <joint type="slide" axis="0 1 0" range="0 0.04" armature="0.01" damping="10" frictionloss="0"/>
+        <joint type="slide" axis="0 1 0" range="0 0.04" armature="0.01" damping="10" frictionloss="0" margin="0"/>
         <geom rgba="0.25 0.25 0.27 1" material="panda_grey"/>
         <default class="pad">
           <geom type="box" friction="2 0.05 0.001" condim="4" solref="0.01 1" solimp="0.95 0.99 0.001"

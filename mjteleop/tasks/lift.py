@@ -11,7 +11,7 @@ from mjteleop.tasks.task import FreeObject, Task, TaskParams, xyzw, yaw_quat
 HALF_SIZE_RANGE = (0.020, 0.022)  # m, drawn per axis
 PLACEMENT_RANGE = 0.03  # m, |x|, |y| around the table centre
 LIFT_HEIGHT = 0.04  # m above the table top for success
-SIZE_RESOLUTION = 1e-5  # m; sizes are rounded so a stored model_file reproduces them exactly
+SIZE_DECIMALS = 5  # sizes are rounded to 0.01 mm so the model_file's decimal text reproduces them exactly
 
 
 class Lift(Task):
@@ -29,7 +29,7 @@ class Lift(Task):
         return {"cube_pos": 3, "cube_quat": 4, "gripper_to_cube_pos": 3}
 
     def sample(self, rng: np.random.Generator) -> TaskParams:
-        half = np.round(rng.uniform(*HALF_SIZE_RANGE, size=3) / SIZE_RESOLUTION) * SIZE_RESOLUTION
+        half = np.round(rng.uniform(*HALF_SIZE_RANGE, size=3), SIZE_DECIMALS)
         x, y = rng.uniform(-PLACEMENT_RANGE, PLACEMENT_RANGE, size=2)
         return {"cube_half_size": half.tolist(), "cube_xy": [float(x), float(y)], "cube_yaw": float(rng.uniform(0, 2 * np.pi))}
 

@@ -258,3 +258,71 @@ def test_mapping_file_rebinds_keys(x_window, tmp_path):
         assert device.read({}).gripper == 1.0
     finally:
         device.close()
+
+
+_VIEWER_SCRIPT = """
+import json, os, subprocess, time
+import mujoco, mujoco.viewer
+from mjteleop.devices.keyboard import Keyboard
+
+model = mujoco.MjModel.from_xml_string(
+    "<mujoco><worldbody><light pos='0 0 2'/><geom size='.1'/><site size='.05'/></worldbody></mujoco>")
+data = mujoco.MjData(model)
+callbacks = []
+viewer = mujoco.viewer.launch_passive(model, data, key_callback=callbacks.append)
+time.sleep(1.0)
+viewer.sync()
+window = subprocess.run(["xdotool", "search", "--name", "MuJoCo"], capture_output=True, text=True).stdout.split()[-1]
+subprocess.run(["xdotool", "windowfocus", "--sync", window], check=True)
+
+def viewer_state():
+    with viewer.lock():
+        opt = viewer.opt
+        return [opt.flags.tolist(), opt.geomgroup.tolist(), opt.sitegroup.tolist(), int(opt.frame),
+                int(opt.label), int(viewer.cam.type)]
+
+before = viewer_state()
+device = Keyboard()
+seen = {}
+for key in ["Up", "Down", "Delete", "Next", "Home", "End", "shift+Up", "shift+Down", "shift+Delete",
+            "shift+Next", "shift+Home", "shift+End", "Return", "9", "8", "7", "F12"]:
+    subprocess.run(["xdotool", "keydown", key], check=True)
+    time.sleep(0.1)
+    viewer.sync()
+    command = device.read({})
+    seen[key] = [command.twist.tolist(), command.gripper, command.events.value]
+    subprocess.run(["xdotool", "keyup", key], check=True)
+    time.sleep(0.05)
+    viewer.sync()
+    seen[key].append(device.read({}).twist.tolist())
+unchanged = viewer_state() == before
+subprocess.run(["xdotool", "key", "j"], check=True)  # control: a viewer key (joint display) acts
+time.sleep(0.2)
+viewer.sync()
+print(json.dumps({"unchanged": unchanged, "control_changed": viewer_state() != before,
+                  "callbacks": len(callbacks), "seen": seen}))
+os._exit(0)  # the passive viewer may keep the process alive after close (facts section 6)
+"""
+
+
+def test_works_in_the_focused_mujoco_viewer_without_touching_it(x_window):
+    import json
+
+    env = {**os.environ, "MUJOCO_GL": "glfw"}
+    result = subprocess.run([sys.executable, "-c", _VIEWER_SCRIPT], env=env, capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 0, result.stderr[-2000:]
+    report = json.loads(result.stdout.splitlines()[-1])
+    assert report["callbacks"] >= 17  # the viewer window had focus and got every key
+    assert report["unchanged"] and report["control_changed"]
+    expected_axis = {"Up": (X, 1), "Down": (X, -1), "Delete": (Y, 1), "Next": (Y, -1), "Home": (Z, 1),
+                     "End": (Z, -1), "shift+Up": (ROLL, 1), "shift+Down": (ROLL, -1),
+                     "shift+Delete": (PITCH, 1), "shift+Next": (PITCH, -1), "shift+Home": (YAW, 1),
+                     "shift+End": (YAW, -1)}
+    for key, (axis, sign) in expected_axis.items():
+        twist, _, _, released = report["seen"][key]
+        assert twist == [float(sign) if i == axis else 0.0 for i in range(6)], key
+        assert not any(released), key
+    assert report["seen"]["Return"][1] == 1.0
+    events = [report["seen"][k][2] for k in ("9", "8", "7", "F12")]
+    assert events == [Event.RESET.value, Event.PAUSE.value, Event.SWITCH_ARM.value, Event.QUIT.value]

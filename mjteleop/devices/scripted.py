@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,31 +12,42 @@ from mjteleop.devices.device import Device, Observation
 
 MAX_TRANSLATION = 0.05  # m per control step at twist 1 (the engine's scale)
 MAX_ROTATION = 0.5  # rad per control step at twist 1
-POINTING_DOWN = np.diag([1.0, -1.0, -1.0])  # TCP frame with the fingers pointing at the table
+# TCP orientation with the fingers pointing at the table (x forward, z down), as xyzw.
+POINTING_DOWN = (1.0, 0.0, 0.0, 0.0)
 
 
-def _quat_xyzw_to_matrix(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
+def _multiply(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, float, float, float]:
+    """Hamilton product of two xyzw quaternions."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
     )
 
 
-def _rotation_vector(rot: np.ndarray) -> np.ndarray:
-    """Axis-angle vector of a rotation matrix (angle below pi)."""
-    cos = np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0)
-    angle = np.arccos(cos)
-    axis = np.array([rot[2, 1] - rot[1, 2], rot[0, 2] - rot[2, 0], rot[1, 0] - rot[0, 1]])
-    norm = np.linalg.norm(axis)
-    return axis * (angle / norm) if norm > 1e-9 else np.zeros(3)
+def _yaw(q: tuple[float, ...]) -> float:
+    """Heading of the frame's x axis about world z, for an xyzw quaternion."""
+    x, y, z, w = q
+    return math.atan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
 
 
-def _yaw_about_z(rot: np.ndarray) -> float:
-    return float(np.arctan2(rot[1, 0], rot[0, 0]))
+def _about_z(yaw: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+
+
+def _rotation_to(goal: tuple[float, ...], current: tuple[float, ...]) -> np.ndarray:
+    """World-frame rotation vector taking ``current`` to ``goal`` (both xyzw)."""
+    x, y, z, w = _multiply(goal, (-current[0], -current[1], -current[2], current[3]))
+    if w < 0:
+        x, y, z, w = -x, -y, -z, -w
+    norm = math.sqrt(x * x + y * y + z * z)
+    if norm < 1e-12:
+        return np.zeros(3)
+    scale = 2.0 * math.atan2(norm, w) / norm
+    return np.array((x * scale, y * scale, z * scale))
 
 
 @dataclass
@@ -105,68 +117,61 @@ class ScriptedExpert(Device):
 
     def read(self, observation: Observation) -> Command:
         eef = observation["robot0_eef_pos"]
-        rot = _quat_xyzw_to_matrix(observation["robot0_eef_quat"])
+        quat = tuple(observation["robot0_eef_quat"].tolist())
         obj_key = "cube" if self.task == "lift" else "cubeA"
         obj = observation[f"{obj_key}_pos"]
-        obj_rot = _quat_xyzw_to_matrix(observation[f"{obj_key}_quat"])
+        obj_yaw = _yaw(tuple(observation[f"{obj_key}_quat"].tolist()))
         if self._anchor is None:
             self._anchor = eef.copy()
-        goal, yaw_goal, done = self._goal(observation, eef, obj, obj_rot, rot)
+        goal, yaw_goal, done = self._goal(observation, eef, obj, obj_yaw, quat)
         if done and self.phase < len(self._phases) - 1:
             self.phase += 1
             self._phase_steps = 0
             self._anchor = eef.copy()
-            goal, yaw_goal, _ = self._goal(observation, eef, obj, obj_rot, rot)
+            goal, yaw_goal, _ = self._goal(observation, eef, obj, obj_yaw, quat)
         self._phase_steps += 1
 
-        speed = self.style.speed
-        linear = np.clip(0.5 * (goal - eef) / MAX_TRANSLATION, -speed, speed)
-        desired = np.array([[np.cos(yaw_goal), -np.sin(yaw_goal), 0.0], [np.sin(yaw_goal), np.cos(yaw_goal), 0.0], [0, 0, 1]]) @ POINTING_DOWN
-        angular = np.clip(0.5 * _rotation_vector(desired @ rot.T) / MAX_ROTATION, -speed, speed)
+        linear = (goal - eef) * (0.5 / MAX_TRANSLATION)
+        angular = _rotation_to(_multiply(_about_z(yaw_goal), POINTING_DOWN), quat) * (0.5 / MAX_ROTATION)
         if self.style.noise:
-            linear = linear + self._rng.normal(0.0, self.style.noise, 3)
-            angular = angular + self._rng.normal(0.0, self.style.noise, 3)
-        self._set_twist(linear, angular)
+            noise = self._rng.normal(0.0, self.style.noise, 6)
+            linear += noise[:3]
+            angular += noise[3:]
+        speed = self.style.speed
+        self._set_twist(np.clip(linear, -speed, speed), np.clip(angular, -speed, speed))
         self.command.gripper = self._phases[self.phase].gripper
         return self.command
 
-    def _goal(self, obs: Observation, eef: np.ndarray, obj: np.ndarray, obj_rot: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, float, bool]:
+    def _goal(self, obs: Observation, eef: np.ndarray, obj: np.ndarray, obj_yaw: float, quat: tuple[float, ...]) -> tuple[np.ndarray, float, bool]:
         """This phase's goal position and yaw, and whether the phase is complete."""
         name = self._phases[self.phase].name
         style = self.style
-        yaw_goal = self._face_yaw(obj_rot, rot)
-        grasp = obj + np.array([*style.grasp_offset, style.grasp_depth])
-        err = lambda goal: float(np.linalg.norm(goal - eef))  # noqa: E731
+        yaw = _yaw(quat)
+        yaw_goal = self._face_yaw(obj_yaw, yaw)
+        grasp = obj + (style.grasp_offset[0], style.grasp_offset[1], style.grasp_depth)
         if name == "approach":
-            goal = grasp + np.array([0.0, 0.0, style.hover])
-            yaw_err = abs(yaw_goal - _yaw_about_z(rot))
-            return goal, yaw_goal, err(goal) < 0.012 and min(yaw_err, 2 * np.pi - yaw_err) < 0.08
+            goal = grasp + (0.0, 0.0, style.hover)
+            yaw_err = abs(yaw_goal - yaw) % (2 * math.pi)
+            return goal, yaw_goal, math.dist(goal, eef) < 0.012 and min(yaw_err, 2 * math.pi - yaw_err) < 0.08
         if name == "descend":
-            return grasp, yaw_goal, err(grasp) < 0.006
+            return grasp, yaw_goal, math.dist(grasp, eef) < 0.006
         if name in ("close", "release"):
-            return self._anchor, _yaw_about_z(rot), self._phase_steps >= style.hold_steps
+            return self._anchor, yaw, self._phase_steps >= style.hold_steps
         if name == "lift":
-            lift_to = 0.15 if self.task == "lift" else 0.12
-            goal = self._anchor + np.array([0.0, 0.0, lift_to])
-            return goal, _yaw_about_z(rot), err(goal) < 0.02
-        base = obs["cubeB_pos"]
-        base_rot = _quat_xyzw_to_matrix(obs["cubeB_quat"])
+            goal = self._anchor + (0.0, 0.0, 0.15 if self.task == "lift" else 0.12)
+            return goal, yaw, math.dist(goal, eef) < 0.02
         # Stack: carry A over B at lift height, aligned with B's faces, then lower it onto B.
-        held_offset = eef - obj  # keep the grasp offset while carrying
-        above_b = base + held_offset + np.array([0.0, 0.0, 0.025 + 0.02 + 0.001])
-        place_yaw = self._face_yaw(base_rot, rot)
+        base = obs["cubeB_pos"]
+        above_b = base + (eef - obj) + (0.0, 0.0, 0.025 + 0.02 + 0.001)  # keep the grasp offset
+        place_yaw = self._face_yaw(_yaw(tuple(obs["cubeB_quat"].tolist())), yaw)
         if name == "carry":
-            goal = np.array([above_b[0], above_b[1], self._anchor[2]])
-            return goal, place_yaw, float(np.linalg.norm(goal[:2] - eef[:2])) < 0.006
+            goal = np.array((above_b[0], above_b[1], self._anchor[2]))
+            return goal, place_yaw, math.dist(goal[:2], eef[:2]) < 0.006
         if name == "lower":
-            return above_b, place_yaw, err(above_b) < 0.006 or self._phase_steps > 60
-        goal = self._anchor + np.array([0.0, 0.0, 0.1])  # retreat
-        return goal, _yaw_about_z(rot), False
+            return above_b, place_yaw, math.dist(above_b, eef) < 0.006 or self._phase_steps > 60
+        return self._anchor + (0.0, 0.0, 0.1), yaw, False  # retreat
 
     @staticmethod
-    def _face_yaw(obj_rot: np.ndarray, rot: np.ndarray) -> float:
+    def _face_yaw(obj_yaw: float, yaw: float) -> float:
         """The yaw, among the object's four face-aligned ones, closest to the hand's current yaw."""
-        current = _yaw_about_z(rot)
-        obj_yaw = _yaw_about_z(obj_rot)
-        k = np.round((current - obj_yaw) / (np.pi / 2))
-        return float(obj_yaw + k * np.pi / 2)
+        return obj_yaw + round((yaw - obj_yaw) / (math.pi / 2)) * (math.pi / 2)

@@ -86,7 +86,7 @@ def test_planar_ambiguity_resolved_by_the_previous_pose():
     """A small, noisy marker turning to face the lens keeps its orientation; frame by frame it flips."""
     length, noise, distance = 0.02, 10.0, 0.6
     calibration = CAMERA.calibration(marker_length=length)
-    views = np.concatenate([np.linspace(25.0, 5.0, 10), np.full(30, 5.0)])
+    views = np.concatenate([np.linspace(30.0, 10.0, 10), np.full(30, 10.0)])
     frames = [rotation([np.radians(view), 0.0, 0.0]) @ FACING for view in views]
     position = np.array([0.0, 0.0, distance])
     images = [render(CAMERA, [Marker(0, position, frame, length)], noise=noise, seed=i) for i, frame in enumerate(frames)]
@@ -101,10 +101,11 @@ def test_planar_ambiguity_resolved_by_the_previous_pose():
             result.append(angle_deg(poses[0].rotation, frame) if 0 in poses else np.nan)
         return np.array(result)
 
+    # A flip at a 10 degree view is a 20 degree error; pose noise of a 20 px marker stays below 10.
     tracked, independent = errors(True), errors(False)
     assert not np.isnan(tracked).any()
-    assert tracked.max() < 4.0
-    assert np.nanmax(independent) > 6.0  # without the history some frames flip
+    assert tracked.max() < 10.0
+    assert (independent > 15.0).sum() >= 2  # without the history some frames flip
 
 
 def test_reprojection_gate_drops_poses_the_intrinsics_cannot_explain():

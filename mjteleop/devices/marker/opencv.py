@@ -1,7 +1,10 @@
-"""Import OpenCV on first use, so ``import mjteleop`` works without the ``marker`` extra."""
+"""OpenCV, imported on first use (so ``import mjteleop`` works without the ``marker`` extra), and
+the few calls that differ between OpenCV 4 and 5."""
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from types import ModuleType
 
 import numpy as np
@@ -35,3 +38,16 @@ def undistort_points(points: np.ndarray, matrix: np.ndarray, distortion: np.ndar
     if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4 keeps the stop criteria in its own function
         return cv2.undistortPointsIter(points, matrix, distortion, None, matrix, _UNDISTORT)
     return cv2.undistortPoints(points, matrix, distortion, R=None, P=matrix, criteria=_UNDISTORT)
+
+
+@contextlib.contextmanager
+def silenced() -> Iterator[None]:
+    """Mute OpenCV's own log lines (one per camera backend that fails to open) for a moment."""
+    cv2 = require_cv2()
+    logging = getattr(cv2.utils, "logging", cv2)  # OpenCV 5 moved the log level to cv2.utils.logging
+    previous = logging.getLogLevel()
+    logging.setLogLevel(0)  # LOG_LEVEL_SILENT
+    try:
+        yield
+    finally:
+        logging.setLogLevel(previous)

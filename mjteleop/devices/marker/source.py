@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from mjteleop.devices.device import DeviceError
-from mjteleop.devices.marker.opencv import require_cv2
+from mjteleop.devices.marker.opencv import require_cv2, silenced
 
 Frame = tuple[np.ndarray, float]
 
@@ -121,14 +121,9 @@ class CameraSource(FrameSource):
         cv2 = require_cv2()
         self.device = device
         self.timeout = timeout
-        # OpenCV logs a warning line per backend it tries before failing; the DeviceError says it all.
-        level = cv2.utils.logging.getLogLevel()
-        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
-        try:
+        with silenced():  # OpenCV logs a line per backend that fails; the DeviceError says it all
             self._capture = cv2.VideoCapture(device)
             opened = self._capture.isOpened()
-        finally:
-            cv2.utils.logging.setLogLevel(level)
         if not opened:
             raise DeviceError(f"cannot open camera {device!r} (not connected, or in use by another program)")
         if width is not None and height is not None:

@@ -9,8 +9,13 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from mjteleop.errors import MjteleopError
+
+if TYPE_CHECKING:
+    from mjteleop.sim.robot import Robot
+    from mjteleop.sim.scene import Scene
 
 EXAMPLES = """examples:
   mjteleop lift --device xbox --out demos.hdf5          teleoperate Lift with an Xbox pad, record
@@ -36,7 +41,8 @@ def _task_command(args: argparse.Namespace) -> int:
     from mjteleop.env import TeleopEnv
     from mjteleop.session import Session
 
-    env = TeleopEnv(args.task)
+    scene, robot = _robot(args)
+    env = TeleopEnv(args.task, robot=robot, scene=scene)
     device = make_device(
         args.device,
         task=args.task,
@@ -58,6 +64,17 @@ def _task_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _robot(args: argparse.Namespace) -> tuple[Scene | None, Robot]:
+    """The scene and robot that --robot / --robot-xml / --ee-site ask for (None: the bundled scene)."""
+    if args.robot is not None and args.robot_xml is not None:
+        raise UsageError("give --robot or --robot-xml, not both")
+    if args.ee_site is not None and args.robot_xml is None:
+        raise UsageError("--ee-site goes with --robot-xml")
+    from mjteleop.sim.compose import task_scene
+
+    return task_scene(args.task, args.robot or "panda", args.robot_xml, args.ee_site)
+
+
 def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     from mjteleop.devices import DEVICES
 
@@ -73,6 +90,11 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--pos-sensitivity", type=float, default=1.0, help="scale of translation input")
     p.add_argument("--rot-sensitivity", type=float, default=1.0, help="scale of rotation input")
     p.add_argument("--mapping", default=None, help="gamepad or keyboard mapping file (TOML or JSON)")
+    # the names of mjteleop.sim.compose.ROBOTS (not imported here: MuJoCo loads after the GL choice)
+    p.add_argument("--robot", default=None, choices=("panda", "menagerie-panda"),
+                   help="panda (bundled, default) or menagerie-panda (MuJoCo Menagerie's, through robot_descriptions)")
+    p.add_argument("--robot-xml", default=None, metavar="PATH", help="any MJCF arm, put in place of the Panda (with --ee-site)")
+    p.add_argument("--ee-site", default=None, metavar="NAME", help="the end-effector site of the --robot-xml arm")
 
 
 def _devices_command(args: argparse.Namespace) -> int:

@@ -10,7 +10,7 @@ from mjteleop.ik.kinematic_model import kinematic_model
 from mjteleop.ik.pose_target import Leash, Workspace
 from mjteleop.ik.solver import IKSettings
 from mjteleop.ik.teleop import TeleopIK
-from mjteleop.sim.actuation import PositionServoDriver
+from mjteleop.sim.actuation import make_driver
 from mjteleop.sim.arm import actuator_joints
 from mjteleop.sim.assets import model_path
 from mjteleop.sim.robot import PANDA, Robot, hand_geoms
@@ -68,7 +68,7 @@ class TeleopEnv:
             hand_geoms=hand_geoms(self.model, self.arm),
             obstacle_geoms=TABLE_OBSTACLES,
         )
-        self.driver = PositionServoDriver(self.model, self.data, self.arm, self.substeps)
+        self.driver = make_driver(self.model, self.data, self.arm, self.substeps, gravity_compensation=True)
         self.params: TaskParams = {}
         self.steps = 0
         self.obs = self._allocate_observations()

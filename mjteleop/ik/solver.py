@@ -49,8 +49,8 @@ class DifferentialIK:
         self.settings = settings
         self.configuration = mink.Configuration(model)
         self.frame_task = mink.FrameTask(
-            model.site(arm.tcp_site_id).name,
-            "site",
+            arm.frame_name(model),
+            arm.frame_type,
             position_cost=settings.position_cost,
             orientation_cost=settings.orientation_cost,
             lm_damping=settings.frame_lm_damping,

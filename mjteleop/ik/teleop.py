@@ -34,24 +34,29 @@ class TeleopIK:
         obstacle_geoms: Sequence[str] = (),
     ) -> None:
         self.arm = arm
-        ik_model = model if ik_model is None else ik_model
-        ik_arm = Arm.find(
-            ik_model,
-            model.site(arm.tcp_site_id).name,
-            joints=[model.joint(j).name for j in arm.joint_ids],
-            velocity_limits=arm.velocity_limits,
-            home_key=None,
-        )
-        ik_arm = replace(ik_arm, home_qpos=arm.home_qpos.copy())
+        if ik_model is None or ik_model is model:
+            ik_model, ik_arm = model, arm
+        else:
+            frame = arm.frame_name(model)
+            site, body = (frame, None) if arm.frame_type == "site" else (None, frame)
+            ik_arm = Arm.find(
+                ik_model,
+                site,
+                joints=[model.joint(j).name for j in arm.joint_ids],
+                velocity_limits=arm.velocity_limits,
+                home_key=None,
+                tcp_body=body,
+            )
+            ik_arm = replace(ik_arm, home_qpos=arm.home_qpos.copy())
         self.solver = DifferentialIK(ik_model, ik_arm, dt, settings, hand_geoms, obstacle_geoms)
         self.target = PoseTarget(workspace, leash)
         self.tcp_quat = np.zeros(4)
 
     def reset(self, data: mujoco.MjData) -> np.ndarray:
         """Put the target on the real TCP and restart the IK from the measured joints."""
-        self._read_tcp(data)
+        tcp_pos = self._read_tcp(data)
         base_rotation = data.xmat[self.arm.base_body_id].reshape(3, 3)
-        self.target.reset(data.site_xpos[self.arm.tcp_site_id], self.tcp_quat, base_rotation)
+        self.target.reset(tcp_pos, self.tcp_quat, base_rotation)
         self.solver.reset(data.qpos[self.arm.qpos_adr])
         return self.solver.joint_targets
 
@@ -61,9 +66,12 @@ class TeleopIK:
             self.target.apply_twist(twist)
         else:
             self.target.set_pose(pose[:3], pose[3:])
-        self._read_tcp(data)
-        self.target.apply_leash(data.site_xpos[self.arm.tcp_site_id], self.tcp_quat)
+        tcp_pos = self._read_tcp(data)
+        self.target.apply_leash(tcp_pos, self.tcp_quat)
         return self.solver.solve(self.target.position, self.target.quat)
 
-    def _read_tcp(self, data: mujoco.MjData) -> None:
-        mujoco.mju_mat2Quat(self.tcp_quat, data.site_xmat[self.arm.tcp_site_id])
+    def _read_tcp(self, data: mujoco.MjData) -> np.ndarray:
+        """The TCP's world position (a view); its orientation goes into ``tcp_quat``."""
+        position, rotation = self.arm.frame_pose(data)
+        mujoco.mju_mat2Quat(self.tcp_quat, rotation)
+        return position

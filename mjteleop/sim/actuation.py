@@ -1,30 +1,92 @@
-"""Advance physics by one control step, ramping the arm's joint targets across the substeps."""
+"""Advance physics by one control step, ramping the arm's joint targets across the substeps.
+
+Two drivers share one interface (reset, set_gripper, begin/advance, step) and are chosen from
+the arm's actuator type by :func:`make_driver`: position servos get their joint targets (plus a
+gravity feed-forward where the model leaves gravity uncompensated), torque motors get a
+joint-space PD with gravity compensation recomputed every substep.
+"""
 
 from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from mjteleop.errors import MjteleopError
-from mjteleop.sim.arm import Arm
+from mjteleop.sim.arm import Arm, subtree
+
+POSITION, MOTOR, OTHER = "position servo", "torque motor", "other"
 
 
 class ActuationError(MjteleopError):
-    """The arm's actuators cannot take joint position targets."""
+    """The arm's actuators cannot take joint position targets or joint torques."""
 
 
-class PositionServoDriver:
-    """Writes joint position targets to position-servo actuators, linearly interpolated.
+def actuator_kind(model: mujoco.MjModel, actuator: int) -> str:
+    """POSITION when ctrl is a joint position target, MOTOR when ctrl scales a force, else OTHER.
 
-    Each control step moves the targets from their previous value to the new one in
-    ``substeps`` equal increments, one per ``mj_step``, so the servos see no step input.
-    The gripper command (-1 open, +1 closed) maps onto the gripper actuator's ctrl range.
+    A position servo is an affine-bias actuator whose setpoint is ctrl itself (gain = -bias[1],
+    as ``<position>`` writes it, gear 1); a motor has a fixed gain and no bias.
+    """
+    if int(model.actuator_dyntype[actuator]) == int(mujoco.mjtDyn.mjDYN_INTEGRATOR):
+        return OTHER
+    if int(model.actuator_gaintype[actuator]) != int(mujoco.mjtGain.mjGAIN_FIXED):
+        return OTHER
+    gain = float(model.actuator_gainprm[actuator, 0])
+    bias = int(model.actuator_biastype[actuator])
+    if bias == int(mujoco.mjtBias.mjBIAS_NONE) and gain != 0.0:
+        return MOTOR
+    gear = float(model.actuator_gear[actuator, 0])
+    stiffness = -float(model.actuator_biasprm[actuator, 1])
+    if bias == int(mujoco.mjtBias.mjBIAS_AFFINE) and gain > 0.0 and abs(stiffness - gain * gear) <= 1e-9 * gain and gear == 1.0:
+        return POSITION
+    return OTHER
+
+
+def compensates_gravity(model: mujoco.MjModel, arm: Arm) -> bool:
+    """True when every body the arm moves has gravcomp = 1: the model cancels its gravity itself."""
+    bodies = subtree(model, int(model.jnt_bodyid[arm.joint_ids[0]]))
+    return all(model.body_gravcomp[b] == 1.0 for b in bodies)
+
+
+def _require_actuators(model: mujoco.MjModel, arm: Arm) -> None:
+    if np.any(arm.actuator_ids < 0):
+        missing = [model.joint(j).name for j, a in zip(arm.joint_ids, arm.actuator_ids) if a < 0]
+        raise ActuationError(f"joints without an actuator: {', '.join(missing)}")
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Joint-space PD stiffness as a natural frequency and damping ratio, scaled by each joint's inertia."""
+
+    frequency: float = 8.0  # Hz
+    damping_ratio: float = 1.0
+
+
+class JointDriver(abc.ABC):
+    """Ramps the arm's joint targets across the substeps of a control step and writes ``data.ctrl``.
+
+    ``begin(targets)`` starts a ramp from the previous targets to the new ones; each
+    ``advance()`` writes the controls for the next point of it (the last point once it is
+    over) and is meant to run right before one ``mj_step``; ``step`` does both for a whole
+    control step. The gripper command (-1 open, +1 closed) maps onto each gripper actuator's
+    ctrl range, open at the top.
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, arm: Arm, substeps: int) -> None:
-        if np.any(arm.actuator_ids < 0):
-            missing = [model.joint(j).name for j, a in zip(arm.joint_ids, arm.actuator_ids) if a < 0]
-            raise ActuationError(f"joints without an actuator: {', '.join(missing)}")
+    state_dependent = False  # whether advance() reads forces that mj_step1 must have computed
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        arm: Arm,
+        substeps: int,
+        gripper_actuators: Sequence[int] | None = None,
+    ) -> None:
+        _require_actuators(model, arm)
         self.model = model
         self.data = data
         self.arm = arm
@@ -33,40 +95,198 @@ class PositionServoDriver:
         self._fractions = (np.arange(1, substeps + 1) / substeps)[:, None]
         self._previous = np.zeros(arm.dof)
         self._delta = np.zeros(arm.dof)
+        self._velocity = np.zeros(arm.dof)  # of the ramp, joint units per second
+        self._still = np.zeros(arm.dof)
+        self._next = substeps  # index of the ramp point advance() writes next
         ids = arm.actuator_ids
         contiguous = np.array_equal(ids, np.arange(ids[0], ids[0] + ids.size))
         self._ctrl = data.ctrl[ids[0] : ids[0] + ids.size] if contiguous else None
-        self._gripper_range = (
-            model.actuator_ctrlrange[arm.gripper_actuator_id].copy() if arm.gripper_actuator_id >= 0 else None
-        )
+        if gripper_actuators is None:
+            gripper_actuators = [arm.gripper_actuator_id] if arm.gripper_actuator_id >= 0 else []
+        self.gripper_ids = np.array(gripper_actuators, dtype=int)
+        self._gripper_low = model.actuator_ctrlrange[self.gripper_ids, 0].copy()
+        self._gripper_high = model.actuator_ctrlrange[self.gripper_ids, 1].copy()
+        self._fresh_forces = self.state_dependent and model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
         """Hold ``targets`` from now on, without a ramp."""
         self._previous[:] = targets
-        self._write(targets)
+        self._ramp[:] = targets
+        self._velocity[:] = 0.0
+        self._next = self.substeps
+        self.write(targets)
         self.set_gripper(gripper)
 
     def set_gripper(self, command: float) -> None:
         """-1 opens fully (top of the ctrl range), +1 closes fully (bottom)."""
-        if self._gripper_range is None:
+        if self.gripper_ids.size == 0:
             return
-        low, high = self._gripper_range
-        self.data.ctrl[self.arm.gripper_actuator_id] = high - (min(max(command, -1.0), 1.0) + 1.0) * 0.5 * (high - low)
+        low, high = self._gripper_low, self._gripper_high
+        self.data.ctrl[self.gripper_ids] = high - (min(max(command, -1.0), 1.0) + 1.0) * 0.5 * (high - low)
+
+    def begin(self, targets: np.ndarray) -> None:
+        """Start this control step's ramp from the previous targets to ``targets``."""
+        np.subtract(targets, self._previous, out=self._delta)
+        np.multiply(self._fractions, self._delta, out=self._ramp)
+        self._ramp += self._previous
+        np.multiply(self._delta, 1.0 / (self.substeps * self.model.opt.timestep), out=self._velocity)
+        self._previous[:] = targets
+        self._next = 0
+
+    def advance(self) -> None:
+        """Write the controls for the next point of the ramp, from the current state."""
+        if self._next < self.substeps:
+            self._write(self._ramp[self._next], self._velocity)
+            self._next += 1
+        else:
+            self._write(self._ramp[-1], self._still)
+
+    def write(self, targets: np.ndarray) -> None:
+        """Write the controls that hold ``targets`` from the current state (no ramp, no physics)."""
+        self._write(targets, self._still)
 
     def step(self, targets: np.ndarray, gripper: float) -> None:
         """Run ``substeps`` physics steps while the arm's targets ramp to ``targets``."""
         self.set_gripper(gripper)
-        np.subtract(targets, self._previous, out=self._delta)
-        np.multiply(self._fractions, self._delta, out=self._ramp)
-        self._ramp += self._previous
+        self.begin(targets)
         model, data = self.model, self.data
-        for row in self._ramp:
-            self._write(row)
-            mujoco.mj_step(model, data)
-        self._previous[:] = targets
+        for _ in range(self.substeps):
+            if self._fresh_forces:
+                mujoco.mj_step1(model, data)  # positions and velocities, bias forces of this state
+                self.advance()
+                mujoco.mj_step2(model, data)
+            else:
+                self.advance()
+                mujoco.mj_step(model, data)
 
-    def _write(self, targets: np.ndarray) -> None:
+    def _set_ctrl(self, values: np.ndarray) -> None:
         if self._ctrl is not None:
-            self._ctrl[:] = targets
+            self._ctrl[:] = values
         else:
-            self.data.ctrl[self.arm.actuator_ids] = targets
+            self.data.ctrl[self.arm.actuator_ids] = values
+
+    @abc.abstractmethod
+    def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
+        """Write the arm's controls toward joint ``targets`` moving at ``velocity``."""
+
+
+class PositionServoDriver(JointDriver):
+    """Writes joint position targets to position-servo actuators, linearly interpolated.
+
+    Each control step moves the targets from their previous value to the new one in
+    ``substeps`` equal increments, one per ``mj_step``, so the servos see no step input. With
+    ``gravity_compensation`` each target is offset by the servo deflection that holds the
+    gravity the model does not cancel itself (``qfrc_bias - qfrc_gravcomp``), so low-gain
+    servos do not sag; a model whose arm bodies all have gravcomp = 1 needs no offset.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        arm: Arm,
+        substeps: int,
+        gravity_compensation: bool = False,
+        gripper_actuators: Sequence[int] | None = None,
+    ) -> None:
+        self.gravity_compensation = gravity_compensation and not compensates_gravity(model, arm)
+        self.state_dependent = self.gravity_compensation
+        super().__init__(model, data, arm, substeps, gripper_actuators)
+        self._compliance = 1.0 / model.actuator_gainprm[arm.actuator_ids, 0]
+        self._offset = np.zeros(arm.dof)
+        self._command = np.zeros(arm.dof)
+
+    def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
+        if not self.gravity_compensation:
+            self._set_ctrl(targets)
+            return
+        data, dofs = self.data, self.arm.dof_adr
+        np.subtract(data.qfrc_bias[dofs], data.qfrc_gravcomp[dofs], out=self._offset)
+        self._offset *= self._compliance
+        np.add(targets, self._offset, out=self._command)
+        self._set_ctrl(self._command)
+
+
+class TorqueDriver(JointDriver):
+    """Joint-space PD with gravity compensation on torque motors, recomputed every substep.
+
+    tau = kp (q* - q) + kd (qd* - qd) + qfrc_bias - qfrc_gravcomp, where q* ramps across the
+    control step and qd* is the ramp's velocity. ``kp`` and ``kd`` follow :class:`PDGains`
+    from the diagonal of the joint-space inertia at reset, so every joint gets the same
+    bandwidth whatever its size.
+    """
+
+    state_dependent = True
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        arm: Arm,
+        substeps: int,
+        gains: PDGains = PDGains(),
+        gripper_actuators: Sequence[int] | None = None,
+    ) -> None:
+        super().__init__(model, data, arm, substeps, gripper_actuators)
+        self.gains = gains
+        ids = arm.actuator_ids
+        self._ctrl_per_torque = 1.0 / (model.actuator_gainprm[ids, 0] * model.actuator_gear[ids, 0])
+        self.kp = np.zeros(arm.dof)
+        self.kd = np.zeros(arm.dof)
+        self._q = np.zeros(arm.dof)
+        self._qd = np.zeros(arm.dof)
+        self._tau = np.zeros(arm.dof)
+        self._tmp = np.zeros(arm.dof)
+        self._inertia = np.zeros((model.nv, model.nv))
+
+    def reset(self, targets: np.ndarray, gripper: float) -> None:
+        """Set the gains from the current joint-space inertia, then hold ``targets``."""
+        mujoco.mj_fullM(self.model, self.data, self._inertia)
+        dofs = self.arm.dof_adr
+        inertia = self._inertia[dofs, dofs]
+        omega = 2.0 * np.pi * self.gains.frequency
+        self.kp[:] = inertia * omega * omega
+        self.kd[:] = inertia * 2.0 * self.gains.damping_ratio * omega
+        super().reset(targets, gripper)
+
+    def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
+        data, arm = self.data, self.arm
+        np.take(data.qpos, arm.qpos_adr, out=self._q)
+        np.take(data.qvel, arm.dof_adr, out=self._qd)
+        tau, tmp = self._tau, self._tmp
+        np.subtract(targets, self._q, out=tau)
+        tau *= self.kp
+        np.subtract(velocity, self._qd, out=tmp)
+        tmp *= self.kd
+        tau += tmp
+        tau += data.qfrc_bias[arm.dof_adr]
+        tau -= data.qfrc_gravcomp[arm.dof_adr]
+        tau *= self._ctrl_per_torque
+        self._set_ctrl(tau)
+
+
+def make_driver(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    arm: Arm,
+    substeps: int,
+    gravity_compensation: bool = False,
+    gains: PDGains = PDGains(),
+    gripper_actuators: Sequence[int] | None = None,
+) -> JointDriver:
+    """The driver for the arm's actuators (see :func:`driver_type`)."""
+    if driver_type(model, arm) is TorqueDriver:
+        return TorqueDriver(model, data, arm, substeps, gains, gripper_actuators)
+    return PositionServoDriver(model, data, arm, substeps, gravity_compensation, gripper_actuators)
+
+
+def driver_type(model: mujoco.MjModel, arm: Arm) -> type[JointDriver]:
+    """PositionServoDriver when every arm actuator is a position servo, TorqueDriver when every one is a motor."""
+    _require_actuators(model, arm)
+    kinds = [actuator_kind(model, a) for a in arm.actuator_ids]
+    if all(kind == POSITION for kind in kinds):
+        return PositionServoDriver
+    if all(kind == MOTOR for kind in kinds):
+        return TorqueDriver
+    described = ", ".join(f"{model.actuator(a).name} ({kind})" for a, kind in zip(arm.actuator_ids, kinds))
+    raise ActuationError(f"the arm needs all position servos or all torque motors (gear 1 for servos), got: {described}")

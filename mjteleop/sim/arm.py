@@ -48,12 +48,45 @@ def actuator_joints(model: mujoco.MjModel, actuator: int) -> list[int]:
     return []
 
 
+def chain_joints(model: mujoco.MjModel, body: int) -> np.ndarray:
+    """Hinge and slide joints on the path from the world to ``body``, base first."""
+    chain: list[int] = []
+    while body > 0:
+        first, num = int(model.body_jntadr[body]), int(model.body_jntnum[body])
+        chain += [j for j in reversed(range(first, first + num)) if int(model.jnt_type[j]) in _ARM_JOINT_TYPES]
+        body = int(model.body_parentid[body])
+    return np.array(chain[::-1], dtype=int)
+
+
+def joint_actuators(model: mujoco.MjModel, joint_ids: np.ndarray) -> np.ndarray:
+    """The first actuator with a joint transmission on each joint; -1 where there is none."""
+    drives: dict[int, int] = {}
+    for act in range(model.nu):
+        if int(model.actuator_trntype[act]) == int(mujoco.mjtTrn.mjTRN_JOINT):
+            drives.setdefault(int(model.actuator_trnid[act, 0]), act)
+    return np.array([drives.get(int(j), -1) for j in joint_ids], dtype=int)
+
+
+def gripper_candidates(model: mujoco.MjModel, joint_ids: np.ndarray, actuator_ids: np.ndarray) -> list[int]:
+    """Actuators, other than the arm's, that move only joints below the last arm joint: grippers."""
+    hand_bodies = subtree(model, int(model.jnt_bodyid[joint_ids[-1]]))
+    arm_joints = set(joint_ids.tolist())
+    return [
+        act
+        for act in range(model.nu)
+        if act not in actuator_ids
+        and (moved := actuator_joints(model, act))
+        and all(model.jnt_bodyid[j] in hand_bodies and j not in arm_joints for j in moved)
+    ]
+
+
 @dataclass(frozen=True)
 class Arm:
     """Resolved indices of one arm, so the control loop never looks anything up by name.
 
     ``actuator_ids[i]`` drives ``joint_ids[i]``; -1 marks a joint without an actuator.
-    ``gripper_actuator_id`` is -1 when the arm has no gripper.
+    ``gripper_actuator_id`` is -1 when the arm has no gripper. The end effector is the site
+    ``tcp_site_id``, or, when that is -1, the frame of the body ``tcp_body_id``.
     """
 
     tcp_site_id: int
@@ -66,55 +99,46 @@ class Arm:
     joint_range: np.ndarray
     velocity_limits: np.ndarray
     home_qpos: np.ndarray
+    tcp_body_id: int = -1
 
     @classmethod
     def find(
         cls,
         model: mujoco.MjModel,
-        tcp_site: str,
+        tcp_site: str | None,
         joints: Sequence[str] | None = None,
         gripper_actuator: str | None = None,
         velocity_limits: Sequence[float] | None = None,
         home_key: str | None = "home",
+        tcp_body: str | None = None,
     ) -> Arm:
-        """Resolve an arm from its TCP site; joints and gripper are inferred when not given.
+        """Resolve an arm from its TCP site (or a body's frame); joints and gripper are inferred when not given.
 
         Inferred joints are the hinge and slide joints on the path from the site's body to the
         world. The inferred gripper is the one actuator, outside the arm's own, that moves joints
-        below the site's body.
+        below the last arm joint.
         """
-        site = _name2id(model, mujoco.mjtObj.mjOBJ_SITE, tcp_site)
+        if (tcp_site is None) == (tcp_body is None):
+            raise ArmSpecError("name the end effector by exactly one of a site or a body")
+        if tcp_site is not None:
+            site = _name2id(model, mujoco.mjtObj.mjOBJ_SITE, tcp_site)
+            frame_body, ee_body, label = int(model.site_bodyid[site]), -1, f"site {tcp_site!r}"
+        else:
+            site = -1
+            frame_body = ee_body = _name2id(model, mujoco.mjtObj.mjOBJ_BODY, tcp_body)
+            label = f"body {tcp_body!r}"
         if joints is None:
-            chain = []
-            body = int(model.site_bodyid[site])
-            while body > 0:
-                first, num = int(model.body_jntadr[body]), int(model.body_jntnum[body])
-                chain += [j for j in reversed(range(first, first + num)) if int(model.jnt_type[j]) in _ARM_JOINT_TYPES]
-                body = int(model.body_parentid[body])
-            joint_ids = np.array(chain[::-1], dtype=int)
+            joint_ids = chain_joints(model, frame_body)
         else:
             joint_ids = np.array([_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
         if joint_ids.size == 0:
-            raise ArmSpecError(f"no hinge or slide joints between site {tcp_site!r} and the world")
+            raise ArmSpecError(f"no hinge or slide joints between {label} and the world")
 
-        drives = {}
-        for act in range(model.nu):
-            if int(model.actuator_trntype[act]) == int(mujoco.mjtTrn.mjTRN_JOINT):
-                drives.setdefault(int(model.actuator_trnid[act, 0]), act)
-        actuator_ids = np.array([drives.get(int(j), -1) for j in joint_ids], dtype=int)
-
-        hand_bodies = subtree(model, int(model.jnt_bodyid[joint_ids[-1]]))
+        actuator_ids = joint_actuators(model, joint_ids)
         if gripper_actuator is not None:
             gripper = _name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, gripper_actuator)
         else:
-            arm_joints = set(joint_ids.tolist())
-            candidates = [
-                act
-                for act in range(model.nu)
-                if act not in actuator_ids
-                and (moved := actuator_joints(model, act))
-                and all(model.jnt_bodyid[j] in hand_bodies and j not in arm_joints for j in moved)
-            ]
+            candidates = gripper_candidates(model, joint_ids, actuator_ids)
             if len(candidates) > 1:
                 raise ArmSpecError(
                     f"several actuators could be the gripper ({', '.join(model.actuator(a).name for a in candidates)}): name one"
@@ -145,7 +169,23 @@ class Arm:
             joint_range=joint_range,
             velocity_limits=limits,
             home_qpos=home,
+            tcp_body_id=ee_body,
         )
+
+    @property
+    def frame_type(self) -> str:
+        """mink's frame type of the end effector: "site" or "body"."""
+        return "site" if self.tcp_site_id >= 0 else "body"
+
+    def frame_name(self, model: mujoco.MjModel) -> str:
+        """Name of the end-effector site or body in ``model``."""
+        return model.site(self.tcp_site_id).name if self.tcp_site_id >= 0 else model.body(self.tcp_body_id).name
+
+    def frame_pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """World position (3,) and rotation matrix (9,) of the end effector: views into ``data``."""
+        if self.tcp_site_id >= 0:
+            return data.site_xpos[self.tcp_site_id], data.site_xmat[self.tcp_site_id]
+        return data.xpos[self.tcp_body_id], data.xmat[self.tcp_body_id]
 
     @property
     def dof(self) -> int:

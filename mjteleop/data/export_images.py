@@ -1,0 +1,140 @@
+"""Adds camera observations to an existing demonstration file by replaying its states offscreen.
+
+Every demo is checked first (model compiles, cameras exist, controller settings present), so a
+bad file is never touched. Demos are then rendered in worker processes: each sets the recorded
+physics state of every step, renders it, and steps the recorded action to reach the state after
+the last one (the final ``next_obs``). The main process alone writes, one demo at a time.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import sys
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from mjteleop.data.images import CameraError, CameraRenderer, check_cameras, image_key
+from mjteleop.data.layout import (
+    DATA,
+    DataError,
+    demo_names,
+    open_file,
+    read_demo,
+    read_json_attr,
+)
+from mjteleop.data.recorder import camera_kwargs
+from mjteleop.data.replay import controller_settings, rebuild_env
+from mjteleop.sim.scene import Scene
+
+
+@dataclass
+class _Job:
+    """Everything a worker needs to render one demo (workers never open the file)."""
+
+    where: str
+    model_file: str
+    settings: dict[str, Any]
+    task_params: dict[str, Any]
+    physics_state: np.ndarray
+    state_flags: int
+    actions: np.ndarray
+    cameras: tuple[str, ...]
+    size: int
+
+
+def _render(job: _Job) -> dict[str, np.ndarray]:
+    """Frames (T + 1, H, W, 3) per camera: frame i before actions[i], frame T after the last."""
+    env = rebuild_env(job.settings, Scene.from_xml(job.model_file), job.where)
+    env.reset_to(job.task_params)
+    model, data = env.model, env.data
+    renderer = CameraRenderer(model, job.cameras, job.size, job.size)
+    steps = len(job.actions)
+    frames = {camera: np.zeros((steps + 1, job.size, job.size, 3), np.uint8) for camera in job.cameras}
+    try:
+        for i in range(steps):
+            mujoco.mj_setState(model, data, job.physics_state[i], job.state_flags)
+            mujoco.mj_forward(model, data)
+            renderer.render(data, [frames[camera][i] for camera in job.cameras])
+            env.step(job.actions[i])
+        mujoco.mj_forward(model, data)  # as the recorder does before it renders
+        renderer.render(data, [frames[camera][steps] for camera in job.cameras])
+    finally:
+        renderer.close()
+    return frames
+
+
+def _jobs(path: Path, cameras: tuple[str, ...], size: int) -> tuple[list[_Job], list[str], dict[str, Any]]:
+    """Check the whole file and prepare one job per demo; returns (jobs, names, new env_args)."""
+    with open_file(path) as f:
+        names = demo_names(f)
+        if not names:
+            raise DataError(f"{path}: no demonstrations to add images to")
+        env_args = read_json_attr(f, "env_args")
+        kwargs = env_args.setdefault("env_kwargs", {})
+        before = kwargs.get("camera_names", [])
+        kept = [c for c in before if c not in cameras]
+        if kept and kwargs.get("camera_heights") != size:
+            raise DataError(
+                f"{path} already has {kwargs.get('camera_heights')} px images of {', '.join(kept)}; "
+                f"export at --image-size {kwargs.get('camera_heights')} or include those cameras"
+            )
+        kwargs.update(camera_kwargs([*kept, *cameras], size))
+        jobs = []
+        for name in names:
+            demo = read_demo(f, name)
+            where = f"{path}: {DATA}/{name}"
+            settings = controller_settings(f, demo)
+            if demo.physics_state is None:
+                raise DataError(f"{where} has no physics_state to replay")
+            try:
+                check_cameras(demo.scene.model, cameras, size, size)
+            except CameraError as exc:
+                raise DataError(f"{where}: {exc}") from exc
+            rebuild_env(settings, demo.scene, where)  # fails here, not halfway through the export
+            jobs.append(_Job(where, demo.model_file, settings, demo.task_params or {}, demo.physics_state,
+                             demo.state_flags, demo.actions, cameras, size))
+    return jobs, names, env_args
+
+
+def _write(path: Path, name: str, frames: dict[str, np.ndarray], env_args: dict[str, Any]) -> None:
+    """Replace the demo's image observations (and the file's camera settings) in one short open."""
+    with h5py.File(path, "a") as f:
+        group = f[DATA][name]
+        for camera, images in frames.items():
+            key = image_key(camera)
+            for prefix, values in (("obs", images[:-1]), ("next_obs", images[1:])):
+                sub = group.require_group(prefix)
+                if key in sub:
+                    del sub[key]
+                sub.create_dataset(key, data=values)
+        f[DATA].attrs["env_args"] = json.dumps(env_args)
+
+
+def export_images(path: str | Path, cameras: Sequence[str], size: int, workers: int = 1, progress: bool = True) -> int:
+    """Add ``obs/<camera>_image`` and ``next_obs/<camera>_image`` to every demo; returns demos done."""
+    path = Path(path)
+    if workers < 1:
+        raise DataError(f"--workers must be at least 1, not {workers}")
+    jobs, names, env_args = _jobs(path, tuple(cameras), size)
+    context = multiprocessing.get_context("spawn")  # fresh workers: no inherited OpenGL or HDF5 state
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+        futures = {pool.submit(_render, job): name for job, name in zip(jobs, names, strict=True)}
+        try:
+            with tqdm(total=len(jobs), desc="export-images", unit="demo", file=sys.stderr, disable=not progress) as bar:
+                for future in as_completed(futures):
+                    _write(path, futures[future], future.result(), env_args)
+                    bar.update()
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+    return len(jobs)

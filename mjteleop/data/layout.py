@@ -1,0 +1,304 @@
+"""The demonstration file: robosuite's HDF5 layout, robomimic's extras and the exact physics state.
+
+::
+
+    /data                  attrs date, time, repository_version, env, env_info   (robosuite)
+                                 env_args, total                                 (robomimic)
+    /data/demo_<k>         attrs model_file, num_samples                         (robosuite, robomimic)
+                                 success, seed, task_params, device, ended_by, wall_time,
+                                 mujoco_version, mjteleop_version                (mjteleop)
+        states             (T, 1+nq+nv) float64  [time, qpos, qvel] before actions[i]
+        actions            (T, 7) float64        [dx, dy, dz, drx, dry, drz, gripper]
+        physics_state      (T, S) float64        mj_getState(INTEGRATION), attr flags (names)
+        rewards, dones     (T,)
+        obs/<key>, next_obs/<key>   (T, ...)     robosuite's low-dim keys, <camera>_image uint8
+    /mask/train, /mask/valid   demo names (bytes), every tenth demo is held out for validation
+
+Reading checks the structure and raises :class:`DataError` naming the file and the problem.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import mujoco
+import numpy as np
+
+from mjteleop.errors import MjteleopError
+from mjteleop.sim.scene import Scene, SceneError
+
+DATA = "data"
+MASK = "mask"
+DEMO_PREFIX = "demo_"
+ACTION_DIM = 7
+VALID_EVERY = 10  # demo_<k> with k % 10 == 0 goes to mask/valid (robomimic's default 10 % split)
+ROBOSUITE_ENV_TYPE = 1  # robomimic's EnvType.ROBOSUITE_TYPE
+IMAGE_SUFFIX = "_image"
+HEADER_ATTRS = ("date", "time", "repository_version", "env", "env_info")
+_DEMO_NAME = re.compile(r"demo_(\d+)")
+
+# The elementary mjtState flags inside INTEGRATION, by name: their integer values moved in MuJoCo 4.
+STATE_FLAG_NAMES: tuple[str, ...] = tuple(
+    name
+    for name, flag in mujoco.mjtState.__members__.items()
+    if name != "mjNSTATE"
+    and int(flag).bit_count() == 1
+    and int(flag) & int(mujoco.mjtState.mjSTATE_INTEGRATION)
+)
+STATE_FLAGS = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+ROBOSUITE_STATE = int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
+
+
+class DataError(MjteleopError):
+    """A demonstration file is unreadable, has the wrong layout, or does not fit the request."""
+
+
+def package_version() -> str:
+    """mjteleop's installed version (robosuite's repository_version)."""
+    try:
+        return importlib.metadata.version("mjteleop")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def demo_name(index: int) -> str:
+    """robosuite's group name of the ``index``-th demonstration (numbered from 1)."""
+    return f"{DEMO_PREFIX}{index}"
+
+
+def demo_index(name: str) -> int | None:
+    """The number in ``demo_<k>``, or None for any other name."""
+    match = _DEMO_NAME.fullmatch(name)
+    return int(match.group(1)) if match else None
+
+
+def state_flags(names: Any, where: str) -> int:
+    """The mjtState bit mask of stored flag names in this MuJoCo version."""
+    members = mujoco.mjtState.__members__
+    value = 0
+    for name in np.atleast_1d(names):
+        name = name.decode() if isinstance(name, bytes) else str(name)
+        if name not in members:
+            raise DataError(f"{where}: physics_state flag {name!r} is unknown to MuJoCo {mujoco.__version__}")
+        value |= int(members[name])
+    return value
+
+
+def open_file(path: str | Path, mode: str = "r") -> h5py.File:
+    """Open an existing demonstration file; every failure becomes one :class:`DataError` line."""
+    path = Path(path)
+    if not path.exists():
+        raise DataError(f"{path}: no such file")
+    if path.is_dir():
+        raise DataError(f"{path}: is a folder, not an HDF5 file")
+    if not h5py.is_hdf5(path):
+        raise DataError(f"{path}: not an HDF5 file")
+    try:
+        return h5py.File(path, mode)
+    except OSError as exc:
+        message = str(exc)
+        if "truncated file" in message:
+            size = re.search(r"stored_eof = (\d+)", message)
+            expected = f" of {size.group(1)}" if size else ""
+            raise DataError(f"{path}: truncated HDF5 file ({os.path.getsize(path)}{expected} bytes)") from exc
+        raise DataError(f"{path}: cannot open HDF5 file ({message})") from exc
+
+
+def demo_names(f: h5py.File) -> list[str]:
+    """The file's demonstrations in numeric order, after checking the whole structure."""
+    path = f.filename
+    data = f.get(DATA)
+    if not isinstance(data, h5py.Group):
+        raise DataError(f"{path}: no '{DATA}' group (not a robosuite demonstration file)")
+    names = list(data.keys())
+    for name in names:
+        if demo_index(name) is None:
+            raise DataError(f"{path}: unexpected entry '{DATA}/{name}' (demonstrations are named demo_<k>)")
+    names.sort(key=lambda n: demo_index(n) or 0)
+    for name in names:
+        _check_demo(path, name, data)
+    return names
+
+
+def _check_demo(path: str, name: str, data: h5py.Group) -> None:
+    where = f"{path}: {DATA}/{name}"
+    try:
+        _check_demo_group(where, data[name])
+    except (KeyError, OSError, RuntimeError) as exc:  # h5py's errors for damaged objects
+        raise DataError(f"{where} is unreadable ({exc})") from exc
+
+
+def _check_demo_group(where: str, group: Any) -> None:
+    if not isinstance(group, h5py.Group):
+        raise DataError(f"{where} is not a group")
+    if "model_file" not in group.attrs:
+        raise DataError(f"{where} has no model_file attribute")
+    for key in ("states", "actions"):
+        if not isinstance(group.get(key), h5py.Dataset):
+            raise DataError(f"{where} has no '{key}' dataset")
+    states, actions = group["states"], group["actions"]
+    if states.ndim != 2 or states.shape[1] < 1:
+        raise DataError(f"{where}/states has shape {states.shape}, expected (T, 1+nq+nv)")
+    steps = states.shape[0]
+    if actions.shape != (steps, ACTION_DIM):
+        raise DataError(f"{where}/actions has shape {actions.shape}, expected ({steps}, {ACTION_DIM})")
+    if "num_samples" in group.attrs and int(group.attrs["num_samples"]) != steps:
+        raise DataError(f"{where} has num_samples {int(group.attrs['num_samples'])} but {steps} states")
+    for key in ("physics_state", "rewards", "dones"):
+        if key in group and (not isinstance(group[key], h5py.Dataset) or group[key].shape[:1] != (steps,)):
+            raise DataError(f"{where}/{key} does not have {steps} rows")
+    for obs in ("obs", "next_obs"):
+        if obs in group:
+            for key, dataset in group[obs].items():
+                if not isinstance(dataset, h5py.Dataset) or dataset.shape[:1] != (steps,):
+                    raise DataError(f"{where}/{obs}/{key} does not have {steps} rows")
+
+
+@dataclass
+class Demo:
+    """One demonstration read back: what replay and image export need."""
+
+    name: str
+    model_file: str
+    states: np.ndarray  # (T, 1+nq+nv)
+    actions: np.ndarray  # (T, 7)
+    physics_state: np.ndarray | None  # (T, S) or None in files written by robosuite
+    state_flags: int  # mjtState mask of physics_state in this MuJoCo version
+    task_params: dict[str, Any] | None
+    scene: Scene  # the compiled model_file
+
+
+def read_demo(f: h5py.File, name: str) -> Demo:
+    """Load one demonstration after checking its structure, that its model_file compiles and that
+    the model fits its states."""
+    path = f.filename
+    data = f.get(DATA)
+    if not isinstance(data, h5py.Group):
+        raise DataError(f"{path}: no '{DATA}' group (not a robosuite demonstration file)")
+    if name not in data or demo_index(name) is None:
+        names = sorted((n for n in data if demo_index(n) is not None), key=demo_index)
+        listing = f"{names[0]} .. {names[-1]}" if names else "none"
+        raise DataError(f"{path}: no demonstration {name!r} (demos: {listing})")
+    _check_demo(path, name, data)
+    group = data[name]
+    where = f"{path}: {DATA}/{name}"
+    try:
+        scene = Scene.from_xml(attr_text(group.attrs["model_file"]))
+    except SceneError as exc:
+        raise DataError(f"{where} model_file does not compile: {exc}") from exc
+    model = scene.model
+    try:
+        states = group["states"][()]
+        actions = group["actions"][()]
+        physics = group["physics_state"][()] if "physics_state" in group else None
+    except OSError as exc:
+        raise DataError(f"{where}: unreadable data ({exc})") from exc
+    if states.shape[1] != 1 + model.nq + model.nv:
+        raise DataError(
+            f"{where}/states has width {states.shape[1]} but its model_file needs 1+nq+nv = {1 + model.nq + model.nv}"
+        )
+    flags = ROBOSUITE_STATE
+    if physics is not None:
+        flags = state_flags(group["physics_state"].attrs.get("flags", []), where + "/physics_state")
+        size = mujoco.mj_stateSize(model, flags)
+        if physics.shape[1] != size:
+            raise DataError(f"{where}/physics_state has width {physics.shape[1]} but its model_file needs {size}")
+    try:
+        params = json.loads(attr_text(group.attrs["task_params"])) if "task_params" in group.attrs else None
+    except json.JSONDecodeError as exc:
+        raise DataError(f"{where} task_params is not JSON ({exc.msg})") from exc
+    return Demo(name, attr_text(group.attrs["model_file"]), states, actions, physics, flags, params, scene)
+
+
+def attr_text(value: Any) -> str:
+    """An HDF5 string attribute as str (h5py returns str or bytes depending on how it was written)."""
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def read_json_attr(f: h5py.File, key: str) -> dict[str, Any]:
+    """A JSON attribute of /data, e.g. env_info or env_args."""
+    try:
+        return json.loads(attr_text(f[DATA].attrs[key]))
+    except KeyError as exc:
+        raise DataError(f"{f.filename}: {DATA} has no {key} attribute") from exc
+    except json.JSONDecodeError as exc:
+        raise DataError(f"{f.filename}: {DATA} attribute {key} is not JSON ({exc.msg})") from exc
+
+
+# -- writing ----------------------------------------------------------------------------------
+@dataclass
+class Header:
+    """The file-level attributes every demonstration of one file shares."""
+
+    env: str  # robosuite's task name, e.g. "Lift"
+    env_info: dict[str, Any]  # robosuite: env_name, robots, controller_configs (+ mjteleop's settings)
+    env_args: dict[str, Any]  # robomimic: env_name, type, env_kwargs
+    repository_version: str
+
+    def write(self, f: h5py.File, date: str, time: str) -> None:
+        """Create /data with these attributes."""
+        data = f.require_group(DATA)
+        data.attrs["date"] = date
+        data.attrs["time"] = time
+        data.attrs["repository_version"] = self.repository_version
+        data.attrs["env"] = self.env
+        data.attrs["env_info"] = json.dumps(self.env_info)
+        data.attrs["env_args"] = json.dumps(self.env_args)
+        data.attrs["total"] = 0
+
+    def check(self, f: h5py.File) -> None:
+        """Raise unless demonstrations recorded under this header may be appended to ``f``."""
+        path = f.filename
+        data = f[DATA]
+        missing = [key for key in (*HEADER_ATTRS, "env_args") if key not in data.attrs]
+        if missing:
+            raise DataError(f"{path}: {DATA} lacks the attribute(s) {', '.join(missing)}")
+        if attr_text(data.attrs["env"]) != self.env:
+            raise DataError(f"{path} holds {attr_text(data.attrs['env'])} demonstrations, not {self.env}")
+        stored = {**read_json_attr(f, "env_info"), **read_json_attr(f, "env_args").get("env_kwargs", {})}
+        wanted = json.loads(json.dumps({**self.env_info, **self.env_args["env_kwargs"]}))  # as stored: tuples are lists
+        differing = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
+        if differing:
+            raise DataError(f"{path} was recorded with other settings ({', '.join(differing)} differ)")
+
+
+def write_demo(
+    f: h5py.File,
+    name: str,
+    arrays: dict[str, np.ndarray],
+    obs: dict[str, np.ndarray],
+    next_obs: dict[str, np.ndarray],
+    attrs: dict[str, Any],
+) -> None:
+    """Write one demonstration group; ``arrays`` holds states, actions, physics_state, rewards, dones."""
+    group = f[DATA].create_group(name)
+    for key, value in attrs.items():
+        group.attrs[key] = value
+    for key, value in arrays.items():
+        group.create_dataset(key, data=value)
+    group["physics_state"].attrs["flags"] = list(STATE_FLAG_NAMES)
+    for prefix, values in (("obs", obs), ("next_obs", next_obs)):
+        sub = group.create_group(prefix)
+        for key, value in values.items():
+            sub.create_dataset(key, data=value)
+
+
+def update_index(f: h5py.File, added: int = 0) -> None:
+    """Refresh robomimic's index after ``added`` samples were written: ``total`` and the masks."""
+    data = f[DATA]
+    data.attrs["total"] = int(data.attrs.get("total", 0)) + added
+    names = sorted(data.keys(), key=lambda n: demo_index(n) or 0)
+    mask = f.require_group(MASK)
+    valid = [n for n in names if (demo_index(n) or 0) % VALID_EVERY == 0]
+    train = [n for n in names if n not in valid]
+    for key, members in (("train", train), ("valid", valid)):
+        if key in mask:
+            del mask[key]
+        mask.create_dataset(key, data=np.array(members, dtype="S"))

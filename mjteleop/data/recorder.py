@@ -1,0 +1,311 @@
+"""Records a teleoperation session into a demonstration file, appending each kept episode safely."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import signal
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import h5py
+import mujoco
+import numpy as np
+
+from mjteleop.data.atomic import AtomicFile
+from mjteleop.data.images import CameraRenderer, image_key
+from mjteleop.data.layout import (
+    ACTION_DIM,
+    DATA,
+    ROBOSUITE_ENV_TYPE,
+    STATE_FLAGS,
+    DataError,
+    Header,
+    demo_index,
+    demo_name,
+    demo_names,
+    open_file,
+    package_version,
+    update_index,
+    write_demo,
+)
+from mjteleop.env import TeleopEnv
+from mjteleop.ik.pose_target import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
+from mjteleop.session import EpisodeResult
+from mjteleop.tasks import TASKS
+
+HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # delivered only after an append completes
+
+
+def camera_kwargs(cameras: Sequence[str], size: int) -> dict[str, Any]:
+    """robosuite's camera keyword arguments for ``env_args``."""
+    kwargs: dict[str, Any] = {"has_renderer": False, "has_offscreen_renderer": bool(cameras), "use_camera_obs": bool(cameras)}
+    if cameras:
+        kwargs.update(camera_names=list(cameras), camera_heights=size, camera_widths=size, camera_depths=False)
+    return kwargs
+
+
+def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 84) -> Header:
+    """What a file of ``env``'s demonstrations says about how they were made."""
+    task = next(key for key, cls in TASKS.items() if type(env.task) is cls)
+    control_freq = 1.0 / env.control_dt
+    controller = {
+        "type": "MJTELEOP_IK_DELTA",  # mink differential IK toward a pose moved by OSC_POSE-style deltas
+        "control_delta": True,
+        "input_max": 1,
+        "input_min": -1,
+        "output_max": [MAX_STEP_TRANSLATION] * 3 + [MAX_STEP_ROTATION] * 3,
+        "output_min": [-MAX_STEP_TRANSLATION] * 3 + [-MAX_STEP_ROTATION] * 3,
+    }
+    robots = [env.robot.name]
+    env_info = {
+        "env_name": env.task.name,
+        "robots": robots,
+        "controller_configs": controller,
+        "mjteleop": {  # what replay needs to rebuild the same controller
+            "task": task,
+            "robot": asdict(env.robot),
+            "control_freq": control_freq,
+            "ik_settings": asdict(env.ik.solver.settings),
+            "leash": asdict(env.ik.target.leash),
+        },
+    }
+    env_kwargs = {
+        "robots": robots,
+        "controller_configs": controller,
+        "control_freq": control_freq,
+        "horizon": env.task.horizon,
+        "reward_shaping": True,
+        "ignore_done": True,
+        "use_object_obs": True,
+        **camera_kwargs(cameras, image_size),
+    }
+    env_args = {"env_name": env.task.name, "type": ROBOSUITE_ENV_TYPE, "env_kwargs": env_kwargs}
+    return Header(env.task.name, env_info, env_args, package_version())
+
+
+class _EpisodeBuffer:
+    """Preallocated arrays for one episode of up to the task's horizon, filled in place each step."""
+
+    def __init__(self, env: TeleopEnv, cameras: Sequence[str], image_size: int) -> None:
+        model, n = env.model, env.task.horizon
+        self.nq = model.nq
+        self.states = np.zeros((n, 1 + model.nq + model.nv))
+        self.physics = np.zeros((n, mujoco.mj_stateSize(model, STATE_FLAGS)))
+        self.actions = np.zeros((n, ACTION_DIM))
+        self.rewards = np.zeros(n)
+        self.success = np.zeros(n, dtype=bool)
+        self.obs = {key: np.zeros((n, *value.shape)) for key, value in env.obs.items()}
+        self.next_obs = {key: np.zeros((n, *value.shape)) for key, value in env.obs.items()}
+        self.camera = CameraRenderer(model, cameras, image_size, image_size) if cameras else None
+        # frames[i] is the image before actions[i]; frames[i + 1] the one after it.
+        self.frames = {image_key(c): np.zeros((n + 1, image_size, image_size, 3), np.uint8) for c in cameras}
+        self.steps = 0
+
+    @property
+    def keys(self) -> list[str]:
+        """Observation keys of every step, images included."""
+        return [*self.obs, *self.frames]
+
+    def begin(self, env: TeleopEnv) -> None:
+        self.steps = 0
+        self._render(env, 0)
+
+    def record(self, env: TeleopEnv, action: np.ndarray) -> None:
+        i, data = self.steps, env.data
+        state = self.states[i]
+        state[0] = data.time
+        state[1 : 1 + self.nq] = data.qpos
+        state[1 + self.nq :] = data.qvel
+        mujoco.mj_getState(env.model, data, self.physics[i], STATE_FLAGS)
+        self.actions[i] = action
+        for key, buffer in self.obs.items():
+            buffer[i] = env.obs[key]
+
+    def observe(self, env: TeleopEnv) -> None:
+        i = self.steps
+        for key, buffer in self.next_obs.items():
+            buffer[i] = env.obs[key]
+        self.rewards[i] = env.reward()
+        self.success[i] = env.success()
+        self.steps = i + 1
+        self._render(env, i + 1)
+
+    def _render(self, env: TeleopEnv, row: int) -> None:
+        if self.camera is not None:
+            # env.step ends with mj_kinematics: cameras and lights still sit where the last substep
+            # began. mj_forward brings every derived quantity to the state (it changes no state, so
+            # the simulation stays bit-exact) and the pixels match a replay of the recorded state.
+            mujoco.mj_forward(env.model, env.data)
+            self.camera.render(env.data, [frames[row] for frames in self.frames.values()])
+
+    def arrays(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The datasets, observations and next observations of the finished episode."""
+        t = self.steps
+        dones = self.success[:t].astype(np.int64)
+        dones[-1] = 1  # robomimic's done: the next state succeeds, or the trajectory ends
+        arrays = {
+            "states": self.states[:t],
+            "actions": self.actions[:t],
+            "physics_state": self.physics[:t],
+            "rewards": self.rewards[:t],
+            "dones": dones,
+        }
+        obs = {key: value[:t] for key, value in self.obs.items()}
+        next_obs = {key: value[:t] for key, value in self.next_obs.items()}
+        for key, frames in self.frames.items():
+            obs[key], next_obs[key] = frames[:t], frames[1 : t + 1]
+        return arrays, obs, next_obs
+
+    def close(self) -> None:
+        if self.camera is not None:
+            self.camera.close()
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Defer Ctrl+C and SIGTERM until the block is done, so an append is never cut in half."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: received.append(signum)) for sig in HELD_SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for sig in dict.fromkeys(received):
+            signal.raise_signal(sig)
+
+
+class HDF5Recorder:
+    """The session's :class:`~mjteleop.session.Recorder`, writing robosuite/robomimic-layout HDF5.
+
+    Each episode is buffered in preallocated arrays; a kept one is appended through
+    :class:`~mjteleop.data.atomic.AtomicFile`, so the file always holds whole episodes and a crash at
+    any moment leaves every earlier one intact. By default only successful episodes are kept, like
+    robosuite's collector. An existing file is appended to after its layout and settings are
+    checked; ``overwrite`` replaces it. Path problems surface here, before the first episode.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        env: TeleopEnv,
+        *,
+        device: str,
+        keep_failed: bool = False,
+        overwrite: bool = False,
+        cameras: Sequence[str] = (),
+        image_size: int = 84,
+    ) -> None:
+        self.path = Path(path)
+        self.device = device
+        self.keep_failed = keep_failed
+        self.header = make_header(env, cameras, image_size)
+        self._buffer = _EpisodeBuffer(env, cameras, image_size)
+        try:
+            self.next_index = self._prepare(overwrite)
+        except BaseException:
+            self._buffer.close()
+            raise
+        self.kept = 0
+        self._env = env
+        self._seed: int | None = None
+        self._model_file = ""
+        self._params = "{}"
+        self._start = 0.0
+
+    def _prepare(self, overwrite: bool) -> int:
+        """Create the file, or check the existing one; returns the next demo number."""
+        path = self.path
+        next_index = 1
+        if path.exists() and not overwrite:
+            try:
+                with open_file(path) as f:
+                    names = demo_names(f)
+                    self.header.check(f)
+                    if names:
+                        stored = sorted(f[DATA][names[0]].get("obs", {}).keys())
+                        if stored != sorted(self._buffer.keys):
+                            raise DataError(f"{path}: its demos observe {', '.join(stored) or 'nothing'}, "
+                                            f"this session {', '.join(sorted(self._buffer.keys))}")
+            except DataError as exc:
+                raise DataError(f"{exc}; choose another file or use --overwrite to replace it") from exc
+            next_index = max((demo_index(n) or 0 for n in names), default=0) + 1
+        elif path.is_dir():
+            raise DataError(f"{path}: is a folder")
+        self._file = AtomicFile(path)
+        try:
+            if next_index == 1 and (overwrite or not path.exists()):
+                self._file.create(self._write_header)
+            self._file.mirror()
+        except BaseException:
+            self._file.close()
+            raise
+        return next_index
+
+    def _write_header(self, f: h5py.File) -> None:
+        now = time.localtime()
+        self.header.write(f, f"{now.tm_mon}-{now.tm_mday}-{now.tm_year}", f"{now.tm_hour}:{now.tm_min}:{now.tm_sec}")
+        update_index(f)
+
+    # -- Recorder protocol -----------------------------------------------------------------
+    def begin(self, env: TeleopEnv, seed: int | None) -> None:
+        """A new episode has been reset."""
+        self._env, self._seed = env, seed
+        self._model_file = env.episode_xml()
+        self._params = json.dumps(env.params)
+        self._start = time.perf_counter()
+        self._buffer.begin(env)
+
+    def record(self, action: np.ndarray) -> None:
+        """The state and observation before ``action``, and the action."""
+        self._buffer.record(self._env, action)
+
+    def observe(self) -> None:
+        """The observation, reward and success after the step."""
+        self._buffer.observe(self._env)
+
+    def end(self, result: EpisodeResult) -> bool:
+        """Append the episode if it is kept; returns whether it was."""
+        buffer = self._buffer
+        if buffer.steps == 0 or not (result.success or self.keep_failed):
+            return False
+        attrs: dict[str, Any] = {
+            "model_file": self._model_file,
+            "num_samples": buffer.steps,
+            "success": bool(result.success),
+            "task_params": self._params,
+            "device": self.device,
+            "ended_by": result.ended_by,
+            "wall_time": time.perf_counter() - self._start,
+            "mujoco_version": mujoco.__version__,
+            "mjteleop_version": self.header.repository_version,
+        }
+        if self._seed is not None:
+            attrs["seed"] = self._seed
+        self._append(demo_name(self.next_index), attrs)
+        self.next_index += 1
+        self.kept += 1
+        return True
+
+    def _append(self, name: str, attrs: dict[str, Any]) -> None:
+        arrays, obs, next_obs = self._buffer.arrays()
+
+        def edit(f: h5py.File) -> None:
+            write_demo(f, name, arrays, obs, next_obs, attrs)
+            update_index(f, added=len(arrays["actions"]))
+
+        with _signals_held():
+            self._file.apply(edit)
+
+    def close(self) -> None:
+        """Release the renderer and the scratch copy; the file is already complete."""
+        self._buffer.close()
+        self._file.close()

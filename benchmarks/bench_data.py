@@ -1,6 +1,6 @@
 """Demonstration benchmark: recording overhead, camera images against the 20 Hz budget, replay speed.
 
-Run: MUJOCO_GL=egl python benchmarks/bench_data.py [--episodes N]. Prints one table. For scale:
+Run: MUJOCO_GL=egl python benchmarks/bench_data.py [--episodes N] [--repeats R]. Prints one table. For scale:
 robosuite 1.5.2 replays 1000 Lift actions in about 5.7 s on this 2-core machine.
 """
 
@@ -91,13 +91,17 @@ def replay_rate(path: Path, mode: str) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each recording mode; the median is shown")
     args = parser.parse_args()
     rows: list[tuple[str, str]] = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        bare = session(folder, "bare", args.episodes, record=False)
-        low_dim = session(folder, "low_dim", args.episodes)
-        images = session(folder, "images", args.episodes, cameras=CAMERAS)
+        runs: dict[str, list[dict]] = {"bare": [], "low_dim": [], "images": []}
+        for _ in range(args.repeats):  # interleaved, so load from other processes hits all alike
+            runs["bare"].append(session(folder, "bare", args.episodes, record=False))
+            runs["low_dim"].append(session(folder, "low_dim", args.episodes))
+            runs["images"].append(session(folder, "images", args.episodes, cameras=CAMERAS))
+        bare, low_dim, images = (sorted(runs[k], key=lambda r: r["rate"])[len(runs[k]) // 2] for k in runs)
         rows += [
             ("teleop loop, no --out (steps/s)", f"{bare['rate']:.0f}"),
             ("with --out (steps/s)", f"{low_dim['rate']:.0f}  ({1 - low_dim['rate'] / bare['rate']:.0%} slower)"),

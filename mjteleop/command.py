@@ -7,6 +7,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# What twist = 1 means, per control step: robosuite's OSC_POSE delta scale.
+MAX_STEP_TRANSLATION = 0.05  # m
+MAX_STEP_ROTATION = 0.5  # rad
+
 
 class Event(enum.Flag):
     """Edge-triggered requests from the operator; each fires once per press."""

@@ -7,7 +7,9 @@ import pytest
 from marker_scene import HELD, Camera, render, rotation, tool
 
 from mjteleop.command import Event
-from mjteleop.devices.marker.device import STEP_POSITION, STEP_ROTATION, MarkerDevice
+from mjteleop.command import MAX_STEP_ROTATION as STEP_ROTATION
+from mjteleop.command import MAX_STEP_TRANSLATION as STEP_POSITION
+from mjteleop.devices.marker.device import MarkerDevice
 from mjteleop.devices.marker.plot import LivePlot
 from mjteleop.devices.marker.source import SequenceSource
 

@@ -34,7 +34,7 @@ from mjteleop.data.layout import (
     write_demo,
 )
 from mjteleop.env import TeleopEnv
-from mjteleop.ik.pose_target import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
+from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
 from mjteleop.session import EpisodeResult
 from mjteleop.tasks import TASKS
 

@@ -7,11 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mjteleop.command import Command
+from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION, Command
 from mjteleop.devices.device import Device, Observation
 
-MAX_TRANSLATION = 0.05  # m per control step at twist 1 (the engine's scale)
-MAX_ROTATION = 0.5  # rad per control step at twist 1
 # TCP orientation with the fingers pointing at the table (x forward, z down), as xyzw.
 POINTING_DOWN = (1.0, 0.0, 0.0, 0.0)
 
@@ -131,8 +129,8 @@ class ScriptedExpert(Device):
             goal, yaw_goal, _ = self._goal(observation, eef, obj, obj_yaw, quat)
         self._phase_steps += 1
 
-        linear = (goal - eef) * (0.5 / MAX_TRANSLATION)
-        angular = _rotation_to(_multiply(_about_z(yaw_goal), POINTING_DOWN), quat) * (0.5 / MAX_ROTATION)
+        linear = (goal - eef) * (0.5 / MAX_STEP_TRANSLATION)
+        angular = _rotation_to(_multiply(_about_z(yaw_goal), POINTING_DOWN), quat) * (0.5 / MAX_STEP_ROTATION)
         if self.style.noise:
             noise = self._rng.normal(0.0, self.style.noise, 6)
             linear += noise[:3]

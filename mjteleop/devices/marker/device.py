@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjteleop.command import Command, Event
+from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION, Command, Event
 from mjteleop.devices.device import Device, Observation
 from mjteleop.devices.marker.calibration import Calibration, load_calibration
 from mjteleop.devices.marker.detector import MarkerDetector, MarkerPose
@@ -33,8 +33,6 @@ from mjteleop.devices.marker.outlier import OutlierGate, Verdict
 from mjteleop.devices.marker.plot import LivePlot
 from mjteleop.devices.marker.source import FrameSource, open_source
 
-STEP_POSITION = 0.05  # m of TCP motion at twist 1, per control step (Command's convention)
-STEP_ROTATION = 0.5  # rad at twist 1, per control step
 EEF_POSITION = "robot0_eef_pos"  # observation key of the TCP position, for the tracking error
 
 
@@ -154,9 +152,9 @@ class MarkerDevice(Device):
         position = self.position_filter(pose.position, time)
         rotation = self.rotation_filter(pose.rotation, time)
         if self._anchor_position is not None and self.engaged:
-            self._motion[:3] = self._to_base @ (position - self._anchor_position) / STEP_POSITION
+            self._motion[:3] = self._to_base @ (position - self._anchor_position) / MAX_STEP_TRANSLATION
             turn = self._cv2.Rodrigues(rotation @ self._anchor_rotation.T)[0].ravel()
-            self._motion[3:] = self._to_base @ turn / STEP_ROTATION
+            self._motion[3:] = self._to_base @ turn / MAX_STEP_ROTATION
         self._anchor_position = position
         self._anchor_rotation = rotation
 
@@ -175,7 +173,7 @@ class MarkerDevice(Device):
         if self._goal is None:
             self._goal = np.array(tcp, dtype=float)
         np.subtract(self._goal, tcp, out=self.tracking_error)
-        self._goal += self.command.twist[:3] * STEP_POSITION
+        self._goal += self.command.twist[:3] * MAX_STEP_TRANSLATION
 
     def engage(self, engaged: bool = True) -> None:
         """Engage (arm follows the tool from its pose now) or release the clutch (tool moves freely)."""

@@ -6,14 +6,14 @@ import mujoco
 import numpy as np
 
 from mjteleop.errors import MjteleopError
-from mjteleop.ik.kinematic_model import kinematic_model
+from mjteleop.command import Command
+from mjteleop.controller import TeleopController
 from mjteleop.ik.pose_target import Leash, Workspace
 from mjteleop.ik.solver import IKSettings
-from mjteleop.ik.teleop import TeleopIK
-from mjteleop.sim.actuation import make_driver
+from mjteleop.sim.actuation import JointDriver
 from mjteleop.sim.arm import actuator_joints
 from mjteleop.sim.assets import model_path
-from mjteleop.sim.robot import PANDA, Robot, hand_geoms
+from mjteleop.sim.robot import PANDA, Robot
 from mjteleop.sim.scene import Scene
 from mjteleop.tasks import TASKS, Task, TaskParams
 
@@ -51,24 +51,27 @@ class TeleopEnv:
         self.scene = scene if scene is not None else Scene.from_file(model_path(task_cls.scene))
         self.model, self.data = self.scene.model, self.scene.data
         self.robot = robot
-        self.arm = robot.arm(self.model)
-        self.task: Task = task_cls(self.model, self.arm)
         self.control_dt = 1.0 / control_hz
-        self.substeps = max(1, round(self.control_dt / self.model.opt.timestep))
-        self.home_key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
-        ik_model = kinematic_model(self.scene.spec, [self.model.joint(j).name for j in self.arm.joint_ids])
-        self.ik = TeleopIK(
+        self.controller = TeleopController(
             self.model,
-            self.arm,
-            self.control_dt,
-            ik_model=ik_model,
-            settings=ik_settings,
+            robot.tcp_site,
+            spec=self.scene.spec,
+            joints=robot.joints,
+            gripper=robot.gripper_actuator,
+            control_dt=self.control_dt,
+            velocity_limits=robot.velocity_limits,
             workspace=TABLE_WORKSPACE,
             leash=leash,
-            hand_geoms=hand_geoms(self.model, self.arm),
+            ik_settings=ik_settings,
             obstacle_geoms=TABLE_OBSTACLES,
         )
-        self.driver = make_driver(self.model, self.data, self.arm, self.substeps, gravity_compensation=True)
+        self.arm = self.controller.arm
+        self.ik = self.controller.ik
+        self.substeps = self.controller.substeps
+        self.task: Task = task_cls(self.model, self.arm)
+        self.home_key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
+        self._command = Command()
+        self.controller.reset(self.data)  # binds the driver to this scene's data
         self.params: TaskParams = {}
         self.steps = 0
         self.obs = self._allocate_observations()
@@ -92,21 +95,26 @@ class TeleopEnv:
             mujoco.mj_resetData(model, data)
             data.qpos[self.arm.qpos_adr] = self.arm.home_qpos
         self.task.place(data, params)
-        mujoco.mj_forward(model, data)
-        self.driver.reset(self.ik.reset(data), gripper=-1.0)
+        self.controller.reset(data, gripper=-1.0)
         self.params = params
         self.steps = 0
         self._observe()
         return self.obs
 
-    def step(self, action: np.ndarray, pose: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """Advance one control step; ``pose`` (xyz + wxyz, world) replaces the twist when given."""
-        targets = self.ik.step(self.data, action[:6], pose)
-        self.driver.step(targets, float(action[6]))
-        mujoco.mj_kinematics(self.model, self.data)
+    def step(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        """Advance one control step by a 7-D delta action."""
+        command = self._command
+        command.twist[:] = action[:6]
+        command.gripper = float(action[6])
+        self.controller.step(self.data, command)
         self.steps += 1
         self._observe()
         return self.obs
+
+    @property
+    def driver(self) -> JointDriver:
+        """What turns joint targets into the arm's controls."""
+        return self.controller.driver
 
     def episode_xml(self) -> str:
         """The self-contained MJCF of the current episode (robosuite's ``model_file``)."""

@@ -17,7 +17,7 @@ class TeleopIK:
     """Keeps an end-effector target, moves it by each twist and solves IK toward it.
 
     ``ik_model`` is the model the IK works on (by default the simulated model itself; the
-    environment passes a :func:`~mjteleop.ik.kinematic_model.kinematic_model` of the scene).
+    controller passes a :func:`~mjteleop.ik.kinematic_model.kinematic_model` of the scene).
     The target is leashed to the real TCP read from ``data`` and stays in the workspace box.
     """
 

@@ -196,6 +196,19 @@ class PositionServoDriver(JointDriver):
         self._offset = np.zeros(arm.dof)
         self._command = np.zeros(arm.dof)
 
+    def step(self, targets: np.ndarray, gripper: float) -> None:
+        if self.gravity_compensation:
+            super().step(targets, gripper)
+            return
+        # The controls are the ramp itself: write each point and step, with nothing in between.
+        self.set_gripper(gripper)
+        self.begin(targets)
+        model, data, set_ctrl = self.model, self.data, self._set_ctrl
+        for point in self._ramp:
+            set_ctrl(point)
+            mujoco.mj_step(model, data)
+        self._next = self.substeps
+
     def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
         if not self.gravity_compensation:
             self._set_ctrl(targets)

@@ -19,16 +19,6 @@ class Robot:
     joints: tuple[str, ...] | None = None
     gripper_actuator: str | None = None
 
-    def arm(self, model: mujoco.MjModel) -> Arm:
-        """Resolve this robot's arm in a compiled scene."""
-        return Arm.find(
-            model,
-            self.tcp_site,
-            joints=self.joints,
-            gripper_actuator=self.gripper_actuator,
-            velocity_limits=self.velocity_limits,
-        )
-
 
 def hand_geoms(model: mujoco.MjModel, arm: Arm) -> list[str]:
     """Named colliding geoms on the last arm link and below: what the IK keeps off the table."""

@@ -20,8 +20,12 @@ if TYPE_CHECKING:
 EXAMPLES = """examples:
   mjteleop lift --device xbox --out demos.hdf5          teleoperate Lift with an Xbox pad, record
   mjteleop stack --device keyboard                      Stack with the keyboard in the viewer
+  mjteleop lift --device mouse                          drag the target in the viewer (Ctrl + right drag)
+  mjteleop lift --device scripted --video lift.mp4 --episodes 1
+                                                        one expert episode into a video, no window needed
   mjteleop lift --device scripted --render none --episodes 10 --max-fr 0
                                                         10 headless expert episodes, fast
+in the viewer: F9 shows the device's controls; closing the window ends the session.
 """
 
 
@@ -37,12 +41,23 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _task_command(args: argparse.Namespace) -> int:
+    from mjteleop.display import open_display, prepare_gl
+
+    mode = args.render or ("offscreen" if args.video else "native")
+    prepare_gl(mode)  # before MuJoCo is imported
     from mjteleop.devices import make_device
     from mjteleop.env import TeleopEnv
     from mjteleop.session import Session
 
     scene, robot = _robot(args)
-    env = TeleopEnv(args.task, robot=robot, scene=scene)
+    if args.device == "mouse":
+        from mjteleop.display.drag_target import drag_target_scene
+
+        if scene is not None:
+            raise UsageError("--device mouse drives the bundled panda only; drop --robot/--robot-xml")
+        env = TeleopEnv(args.task, scene=drag_target_scene(args.task))
+    else:
+        env = TeleopEnv(args.task, robot=robot, scene=scene)
     device = make_device(
         args.device,
         task=args.task,
@@ -51,12 +66,16 @@ def _task_command(args: argparse.Namespace) -> int:
         rot_sensitivity=args.rot_sensitivity,
         mapping=args.mapping,
     )
+    display = None
     try:
+        display = open_display(mode, env, device, camera=args.camera, video=args.video)
         for control, effect in device.bindings():
             print(f"  {control:<28} {effect}")
-        session = Session(env, device, max_fr=args.max_fr)
+        session = Session(env, device, max_fr=args.max_fr, display=display)
         results = session.run(args.episodes, args.seed)
     finally:
+        if display is not None:
+            display.close()
         device.close()
     if results:
         rate = sum(r.success for r in results) / len(results)
@@ -82,8 +101,11 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
                             formatter_class=argparse.RawDescriptionHelpFormatter)
     p.set_defaults(func=_task_command, task=task)
     p.add_argument("--device", default="keyboard", choices=DEVICES, help="input device (default: keyboard)")
-    p.add_argument("--render", default="native", choices=("native", "offscreen", "none"),
-                   help="native viewer window, offscreen renderer, or nothing (default: native)")
+    p.add_argument("--render", default=None, choices=("native", "offscreen", "none"),
+                   help="viewer window, offscreen video, or nothing (default: native; offscreen with --video)")
+    p.add_argument("--camera", default=None, metavar="NAME",
+                   help="camera to view from, e.g. agentview (default: free camera; offscreen: frontview)")
+    p.add_argument("--video", default=None, metavar="OUT.mp4", help="write the offscreen rendering to this video")
     p.add_argument("--episodes", type=int, default=None, help="episodes to run (default: until quit)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode k uses seed + k")
     p.add_argument("--max-fr", type=float, default=20.0, help="control steps per second (default 20 = real time; 0 = as fast as possible)")

@@ -14,7 +14,7 @@ from mjteleop.command import Event
 from mjteleop.devices.device import Device
 from mjteleop.env import TeleopEnv
 
-STEPS_AFTER_SUCCESS = 10  # robosuite's collector keeps stepping this long after first success
+STEPS_AFTER_SUCCESS = 10  # robosuite's collector ends an episode once success has held this many more steps
 
 
 @dataclass
@@ -23,7 +23,7 @@ class EpisodeResult:
 
     index: int
     seed: int | None
-    success: bool
+    success: bool  # the task succeeded at the episode's last step
     steps: int
     wall_time: float
     ended_by: str  # "success", "horizon", "reset", "quit"
@@ -38,8 +38,9 @@ class LoopStatus:
     success: bool = False
     paused: bool = False
     recording: bool = False
-    realtime_factor: float = 0.0
-    behind: bool = False
+    realtime_factor: float = 0.0  # simulated time / wall time in this episode
+    loop_time: float = 0.0  # s of work per control step (device, IK, physics, display), smoothed
+    behind: bool = False  # the last 20 steps were each late
     episodes_kept: int = 0
     messages: list[str] = field(default_factory=list)
 
@@ -84,6 +85,7 @@ class Session:
         self.log = log  # None: whatever sys.stdout is when a line is printed
         self.status = LoopStatus(recording=recorder is not None)
         self.quit = False
+        self._said_behind = False
         self._action = np.zeros(7)
 
     def run(self, episodes: int | None, seed: int | None = 0) -> list[EpisodeResult]:
@@ -109,7 +111,8 @@ class Session:
         return results
 
     def run_episode(self, index: int, seed: int | None) -> EpisodeResult:
-        """One episode from reset to success + 10 steps, the horizon, a reset or quit."""
+        """One episode: until the task has held success for ``STEPS_AFTER_SUCCESS`` more steps, the
+        horizon, a reset or quit."""
         env, device, status, action = self.env, self.device, self.status, self._action
         obs = env.reset(seed)
         device.reset()
@@ -118,9 +121,9 @@ class Session:
         status.episode, status.step, status.success, status.paused = index, 0, False, False
         limiter = RateLimiter(self.max_fr, warn=False) if self.max_fr > 0 else None
         start = time.perf_counter()
-        success_seen, countdown, ended_by = False, STEPS_AFTER_SUCCESS, "horizon"
-        late_steps = 0
+        held, ended_by, late_steps = 0, "horizon", 0
         while env.steps < env.task.horizon:
+            tick = time.perf_counter()
             command = device.read(obs)
             events = command.events
             if events & Event.QUIT:
@@ -132,33 +135,36 @@ class Session:
             if events & Event.PAUSE:
                 status.paused = not status.paused
             if not status.paused:
-                action[:6] = command.twist
+                if command.target is None:
+                    action[:6] = command.twist
+                else:  # absolute target: step (and record) the delta that brings the IK target there
+                    env.ik.target.twist_toward(command.target[:3], command.target[3:], action)
                 action[6] = command.gripper
                 if self.recorder is not None:
                     self.recorder.record(action)
-                obs = env.step(action, command.target)
+                obs = env.step(action)
                 if self.recorder is not None:
                     self.recorder.observe()
                 status.step = env.steps
-                if not success_seen and env.success():
-                    success_seen = status.success = True
-                if success_seen:
-                    countdown -= 1
-                    if countdown <= 0:
-                        ended_by = "success"
-                        break
+                held = held + 1 if env.success() else 0  # like robosuite: success must hold, not blink
+                status.success = held > 0
             if self.display is not None and not self.display.render(status):
                 self.quit, ended_by = True, "quit"
                 break
+            if held > STEPS_AFTER_SUCCESS:
+                ended_by = "success"
+                break
+            work = time.perf_counter() - tick
+            status.loop_time = work if status.loop_time == 0.0 else status.loop_time + 0.1 * (work - status.loop_time)
             if limiter is not None:
                 limiter.sleep()
-                if limiter.slack < -0.1 * limiter.period:
-                    late_steps += 1
-                    if late_steps == 20 and not status.behind:
-                        status.behind = True
-                        print(f"warning: the loop is falling behind real time at {self.max_fr:g} Hz", file=sys.stderr)
-                else:
-                    late_steps = 0
+                late_steps = late_steps + 1 if limiter.slack < -0.1 * limiter.period else 0
+                status.behind = late_steps >= 20
+                if status.behind and not self._said_behind:
+                    self._said_behind = True
+                    print(f"note: each step takes {status.loop_time * 1e3:.0f} ms, more than the "
+                          f"{limiter.period * 1e3:.0f} ms of real time at --max-fr {self.max_fr:g}; "
+                          "running slower than real time (said once)", file=sys.stderr, flush=True)
             elapsed = time.perf_counter() - start
             status.realtime_factor = env.steps * env.control_dt / elapsed if elapsed > 0 else 0.0
-        return EpisodeResult(index, seed, success_seen, env.steps, time.perf_counter() - start, ended_by)
+        return EpisodeResult(index, seed, status.success, env.steps, time.perf_counter() - start, ended_by)

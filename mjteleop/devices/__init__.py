@@ -40,6 +40,10 @@ def make_device(
         from mjteleop.devices.spacemouse import SpaceMouse
 
         return SpaceMouse(**sensitivity)
+    if name == "mouse":
+        from mjteleop.devices.mouse import MouseTarget
+
+        return MouseTarget(**sensitivity)
     raise DeviceError(f"unknown device {name!r}; choose one of: {', '.join(DEVICES)}")
 
 

@@ -1,1 +1,66 @@
-"""Showing the simulation: the native viewer, the offscreen renderer and video files."""
+"""Showing the simulation: the native viewer, the offscreen renderer and video files.
+
+Modules are imported by :func:`open_display` only when needed, so ``--render none`` loads no
+viewer and no renderer.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from mjteleop.errors import MjteleopError
+
+if TYPE_CHECKING:
+    from mjteleop.devices.device import Device
+    from mjteleop.display.native import NativeViewer
+    from mjteleop.display.offscreen import OffscreenVideo
+    from mjteleop.env import TeleopEnv
+
+RENDER_MODES = ("native", "offscreen", "none")
+
+
+class DisplayError(MjteleopError):
+    """A display cannot be opened, or does not fit the other choices (device, camera, video)."""
+
+
+def prepare_gl(mode: str) -> None:
+    """Call before MuJoCo is imported: on Linux, offscreen rendering uses EGL (no display needed)
+    unless ``MUJOCO_GL`` already says otherwise."""
+    if mode == "offscreen" and sys.platform.startswith("linux") and not os.environ.get("MUJOCO_GL"):
+        os.environ["MUJOCO_GL"] = "egl"
+
+
+def open_display(
+    mode: str,
+    env: TeleopEnv,
+    device: Device,
+    camera: str | None = None,
+    video: str | Path | None = None,
+) -> NativeViewer | OffscreenVideo | None:
+    """The display for ``mode`` ("native", "offscreen" or "none"); close it when the session ends."""
+    from mjteleop.devices.mouse import MouseTarget
+
+    if video is not None and mode != "offscreen":
+        raise DisplayError("--video records the offscreen renderer: use it with --render offscreen")
+    if isinstance(device, MouseTarget) and mode != "native":
+        raise DisplayError("the mouse device drags a target in the viewer window: use --render native")
+    if mode == "native":
+        from mjteleop.display.native import NativeViewer
+
+        return NativeViewer(env, device, camera)
+    if mode == "offscreen":
+        from mjteleop.display.offscreen import DEFAULT_CAMERA, OffscreenVideo
+
+        if video is None:
+            raise DisplayError("--render offscreen writes a video: add --video OUT.mp4")
+        return OffscreenVideo(env, video, camera or DEFAULT_CAMERA)
+    if mode == "none":
+        if camera is not None:
+            from mjteleop.display.camera import camera_id
+
+            camera_id(env.model, camera)  # a wrong name is still an error worth seeing
+        return None
+    raise DisplayError(f"unknown render mode {mode!r}; choose one of: {', '.join(RENDER_MODES)}")

@@ -48,6 +48,8 @@ class PoseTarget:
         self._scale = np.array([max_translation] * 3 + [max_rotation] * 3)
         self._dquat = np.zeros(4)
         self._tmp_quat = np.zeros(4)
+        self._goal = np.zeros(3)
+        self._goal_quat = np.zeros(4)
 
     def reset(self, position: np.ndarray, quat: np.ndarray, base_rotation: np.ndarray) -> None:
         """Put the target on the given world pose; twists are read in the base frame given by
@@ -72,6 +74,31 @@ class PoseTarget:
             mujoco.mju_normalize4(self._tmp_quat)
             self.quat[:] = self._tmp_quat
         self._clip_to_workspace()
+
+    def twist_toward(self, position: np.ndarray, quat: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The twist in [-1, 1]^6 that :meth:`apply_twist` needs to bring the target to a world pose.
+
+        Its inverse, for absolute-mode devices: stepping with this twist makes the recorded action
+        exactly the delta the target moved. A position outside the workspace counts as its nearest
+        point inside; a pose more than one step away gives the largest step toward it (the linear
+        and the angular part are each scaled down, keeping their direction, until they fit).
+        """
+        goal = self._goal
+        np.clip(position, self.workspace.lower, self.workspace.upper, out=goal)
+        goal -= self.position
+        np.matmul(self._base_rot.T, goal, out=out[:3])
+        self._goal_quat[:] = quat
+        mujoco.mju_normalize4(self._goal_quat)
+        mujoco.mju_negQuat(self._tmp_quat, self.quat)
+        mujoco.mju_mulQuat(self._dquat, self._goal_quat, self._tmp_quat)
+        mujoco.mju_quat2Vel(goal, self._dquat, 1.0)  # world-frame rotation vector, as apply_twist turns
+        np.matmul(self._base_rot.T, goal, out=out[3:6])
+        out[:6] /= self._scale
+        for part in (out[:3], out[3:6]):
+            peak = np.abs(part).max()
+            if peak > 1.0:
+                part /= peak
+        return out
 
     def set_pose(self, position: np.ndarray, quat: np.ndarray) -> None:
         """Jump to an absolute world-frame pose (absolute-mode devices), then apply the box."""

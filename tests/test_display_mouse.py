@@ -15,7 +15,7 @@ from mjteleop.devices import make_device
 from mjteleop.devices.mouse import MouseTarget
 from mjteleop.display.drag_target import BODY, DragTarget, drag_target_scene
 from mjteleop.env import TeleopEnv
-from mjteleop.ik.pose_target import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
+from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
 from mjteleop.session import LoopStatus, Session
 from mjteleop.sim.scene import Scene
 

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-MAX_STEP_TRANSLATION = 0.05  # m per control step at |twist| = 1, as robosuite's OSC_POSE delta
-MAX_STEP_ROTATION = 0.5  # rad per control step at |twist| = 1
+from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
+
 
 
 @dataclass(frozen=True)
@@ -62,7 +62,8 @@ class PoseTarget:
     def apply_twist(self, twist: np.ndarray) -> None:
         """Move by a base-frame twist in [-1, 1]^6; rotation is about the TCP, in base axes."""
         step = self._step
-        np.clip(twist[:6], -1.0, 1.0, out=step)
+        np.minimum(twist[:6], 1.0, out=step)  # ufuncs: np.clip's Python wrapper costs more here
+        np.maximum(step, -1.0, out=step)
         step *= self._scale
         self.position += self._base_rot @ step[:3]
         rotvec = self._base_rot @ step[3:]
@@ -123,4 +124,5 @@ class PoseTarget:
             mujoco.mju_quatIntegrate(self.quat, offset, 1.0)
 
     def _clip_to_workspace(self) -> None:
-        np.clip(self.position, self.workspace.lower, self.workspace.upper, out=self.position)
+        np.minimum(self.position, self.workspace.upper, out=self.position)
+        np.maximum(self.position, self.workspace.lower, out=self.position)

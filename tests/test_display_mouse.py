@@ -59,7 +59,7 @@ class DraggingHand:
         self.view.mocap_quat[self.drag.mocap_id] = quat
         self.drag.feed(self.view)
         if status.step in self.keys:
-            self.device.press(self.keys[status.step])
+            self.device.key_pressed(self.keys[status.step])
         return True
 
 
@@ -197,6 +197,6 @@ def test_viewer_keys_reset_pause_and_quit(scene_xml):
     assert result.ended_by == "quit" and result.steps == 5
     device = MouseTarget()
     for key in ("8", "enter", "a", "f9", "space"):
-        device.press(key)
+        device.key_pressed(key)
     command = device.read({})
     assert command.events.name == "PAUSE" and command.gripper == 1.0 and command.target is None

@@ -73,10 +73,10 @@ def test_clutch_lets_the_tool_be_repositioned():
     path = line(START, out, 10) + [out] * 6 + line(out, back, 10) + line(back, out, 10) + [out] * 6
     marker = device(frames(path))
     first = twists(marker, 17)
-    assert marker.on_key("insert")  # release: move back freely
+    assert marker.key_pressed("insert")  # release: move back freely
     released = twists(marker, 10)
     assert not marker.engaged and marker.status == "marker: clutch released (Insert to engage)"
-    marker.on_key("insert")
+    marker.key_pressed("insert")
     second = twists(marker, 17)
     assert np.abs(released).max() == 0.0
     np.testing.assert_allclose(travelled(np.vstack([first, released, second]))[:3], [0.10, 0.0, 0.0], atol=0.0015)
@@ -88,7 +88,7 @@ def test_rezero_takes_the_current_pose_as_origin():
     plain = travelled(twists(device(frames(path)), 10))
     rezeroed = device(frames(path))
     twists(rezeroed, 5)
-    rezeroed.on_key("home")
+    rezeroed.key_pressed("home")
     after = twists(rezeroed, 5)
     assert plain[1] == pytest.approx(0.03, abs=0.001)  # without it the arm follows the 3 cm
     assert np.abs(travelled(after)).max() < 0.0005  # with it only pose noise is left
@@ -153,7 +153,7 @@ def test_gripper_follows_the_jaws_and_the_key_overrides_until_they_move():
     marker = device(frames([START] * len(gaps), gaps=gaps, noise=6.0))
     grips = [marker.read({}).gripper for _ in range(9)]
     assert grips == [-1.0] * 3 + [1.0] * 3 + [-1.0] * 3
-    assert marker.on_key("enter")
+    assert marker.key_pressed("enter")
     assert [marker.read({}).gripper for _ in range(3)] == [1.0] * 3  # jaws still open: key holds
     assert [marker.read({}).gripper for _ in range(2)] == [1.0] * 2  # jaws close: agrees
 
@@ -202,12 +202,12 @@ def test_plot_receives_the_commanded_twist_and_the_error():
 
 def test_episode_keys_become_events_once_and_bindings_list_every_key():
     marker = device(frames([START] * 4))
-    assert not marker.on_key("space") and not marker.on_key("z")  # the viewer's keys stay the viewer's
-    marker.on_key("9")
-    marker.on_key("8")
+    assert not marker.key_pressed("space") and not marker.key_pressed("z")  # the viewer's keys stay the viewer's
+    marker.key_pressed("9")
+    marker.key_pressed("8")
     assert marker.read({}).events == Event.RESET | Event.PAUSE
     assert marker.read({}).events == Event.NONE
-    marker.on_key("f12")
+    marker.key_pressed("f12")
     assert marker.read({}).events == Event.QUIT
     names = [control for control, _ in marker.bindings()]
     assert {"insert", "home", "enter", "9", "8", "f12", "close / open the jaws"} <= set(names)

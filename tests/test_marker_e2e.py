@@ -61,3 +61,15 @@ def test_tool_moving_10_cm_moves_the_tcp_10_cm_the_same_way(video_and_calibratio
     assert np.abs(device.tracking_error).max() < 0.005
     assert device.command.gripper == 1.0  # the jaws closed
     assert env.obs["robot0_gripper_qpos"].sum() < 0.5 * fingers_open
+
+
+def test_cli_runs_the_marker_device_from_a_video(video_and_calibration, capsys):
+    from mjteleop.cli import main
+
+    video, calibration, frames = video_and_calibration
+    argv = ["lift", "--device", "marker", "--marker-video", str(video), "--marker-calibration", str(calibration),
+            "--render", "none", "--episodes", "1", "--max-fr", "0"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "episode 0: failure in 1000 steps (horizon)" in out  # the tool moved but lifted nothing
+    assert "insert" in out.lower()  # the device's keys are listed at start

@@ -44,6 +44,16 @@ def make_device(
         from mjteleop.devices.mouse import MouseTarget
 
         return MouseTarget(**sensitivity)
+    if name == "marker":
+        from mjteleop.devices.marker import MarkerDevice
+
+        return MarkerDevice.open(
+            camera_id=options.get("camera_id", 0),
+            video=options.get("marker_video"),
+            calibration=options.get("marker_calibration"),
+            plot=options.get("plot", False),
+            **sensitivity,
+        )
     raise DeviceError(f"unknown device {name!r}; choose one of: {', '.join(DEVICES)}")
 
 

@@ -53,6 +53,13 @@ class Device(abc.ABC):
         """One short line for the status overlay."""
         return self.name if self.connected else f"{self.name}: waiting for device"
 
+    def key_pressed(self, key: str) -> bool:
+        """A key pressed in the viewer window (``"enter"``, ``"9"``, ``"f12"``, ...); True if used.
+
+        The viewer reports presses only, no releases; devices with viewer keys override this.
+        """
+        return False
+
     def bindings(self) -> list[tuple[str, str]]:
         """(control, effect) pairs, printed at start and shown as the help overlay."""
         return []

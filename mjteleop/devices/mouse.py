@@ -44,16 +44,16 @@ class MouseTarget(Device):
         self._pose[3:] = quat
         self._has_pose = True
 
-    def press(self, key: str) -> None:
-        """A key pressed in the viewer (``"enter"``, ``"9"``, ``"f12"``, ...); others are ignored."""
+    def key_pressed(self, key: str) -> bool:
         action = KEYS.get(key)
         if action is None:
-            return
+            return False
         with self._lock:
             if action == "gripper":
                 self._toggles += 1
             else:
                 self._events |= _EVENTS[action]
+        return True
 
     def read(self, observation: Observation) -> Command:
         """Target the marker's latest pose (none yet: hold still); toggles and keys since the last read."""

@@ -6,7 +6,8 @@ into the viewer's ``user_scn`` and syncs. The viewer shows a copy of the simulat
 each frame, so nothing done in the window (dragging the mouse target, pushing a body, the
 viewer's reset or sliders) changes the simulation: only the device does, through its actions. The status text goes to the viewer from a small thread,
 because ``set_texts`` waits for the viewer to draw a frame (~0.2 s with a software renderer). The session's only own key is
-F9 (help); the mouse device's keys arrive through the same key callback. Closing the window
+F9 (help); every other key press goes to the device's ``key_pressed`` (the mouse and marker
+devices use it). Closing the window
 ends the session.
 """
 
@@ -191,5 +192,5 @@ class NativeViewer:
         name = self._names.get(code)
         if name == HELP_KEY.lower():
             self.show_help = not self.show_help
-        elif name is not None and self.drag is not None:
-            self.drag.device.press(name)
+        elif name is not None:
+            self.device.key_pressed(name)

@@ -9,7 +9,7 @@ steps. When the tool marker is not seen the arm holds still and ``connected`` is
 picks up from wherever the tool reappears. The gripper follows the jaw markers; Enter toggles
 it by hand.
 
-Keys arrive as presses through :meth:`MarkerDevice.on_key` (the viewer's key callback or any
+Keys arrive as presses through :meth:`MarkerDevice.key_pressed` (the viewer's key callback or any
 listener may call it, from any thread) and take effect at the next :meth:`~MarkerDevice.read`.
 They avoid every key the MuJoCo viewer uses, and the episode keys match the keyboard device's.
 """
@@ -191,7 +191,7 @@ class MarkerDevice(Device):
         """Key fallback for a tool without jaw markers, or to override them until they move."""
         self.command.gripper = -1.0 if self.command.gripper > 0 else 1.0
 
-    def on_key(self, key: str) -> bool:
+    def key_pressed(self, key: str) -> bool:
         """Queue a key press named as in :attr:`keys`; True if it is one of this device's."""
         if key not in self.keys:
             return False

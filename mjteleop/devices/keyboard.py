@@ -1,7 +1,7 @@
 """Hold-to-move keyboard that keeps working while the MuJoCo viewer window has focus.
 
 The viewer's key callback reports presses only, so key up/down comes from pynput's global
-listener instead (optional extra ``mjteleop[keyboard]``; on Linux it needs an X display). It
+listener instead (imported only when the keyboard is used; on Linux it needs an X display). It
 hears keys in every window of the desktop, not only in the viewer.
 
 The default keys avoid every key the MuJoCo viewer uses (all letters, digits 0-5, Space,
@@ -223,7 +223,7 @@ def _start_listener(on_press: Any, on_release: Any) -> Any:
         from pynput import keyboard
     except ModuleNotFoundError as error:
         if error.name and error.name.split(".")[0] == "pynput":
-            raise DeviceError("the keyboard needs pynput: pip install 'mjteleop[keyboard]'") from None
+            raise DeviceError("the keyboard needs pynput: pip install pynput") from None
         raise
     except ImportError as error:
         reason = str(error).splitlines()[0]

@@ -68,7 +68,7 @@ def test_missing_pynput_is_a_one_line_device_error(monkeypatch):
     from mjteleop.devices.keyboard import Keyboard
 
     monkeypatch.setitem(sys.modules, "pynput", None)
-    with pytest.raises(DeviceError, match=r"^the keyboard needs pynput: pip install 'mjteleop\[keyboard\]'$"):
+    with pytest.raises(DeviceError, match=r"^the keyboard needs pynput: pip install pynput$"):
         Keyboard()
 
 

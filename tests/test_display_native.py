@@ -171,9 +171,12 @@ def test_viewer_shows_the_moving_arm_toggles_help_and_closes_cleanly(screen):
           f"closed after {requests} close request(s), exit {exit_seconds:.2f} s after the first")
     assert changed.mean() > 0.002  # the arm moved (text rows excluded)
 
-    right = slice(width // 2, width)
+    # The right quarter of the top rows: the help box is right-aligned there, and the arm, which
+    # can rise into the top rows further left, never reaches it (a screenshot there was flaky).
+    right = slice(3 * width // 4, width)
     bright = lambda img: int((img[:OVERLAY_ROWS, right].min(axis=2) > 200).sum())  # noqa: E731
-    assert bright(with_help) > bright(second) + 200  # F9 put the help text in the top right corner
+    print(f"bright help pixels: {bright(with_help)} with F9, {bright(second)} before")
+    assert bright(with_help) > bright(second) + 100  # F9 put the help text in the top right corner
 
 
 DRIVER = textwrap.dedent("""

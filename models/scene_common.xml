@@ -7,8 +7,10 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
   <visual>
-    <global offwidth="1280" offheight="960"/>
-    <quality shadowsize="4096"/>
+    <!-- Sized for CPU (Mesa) rendering as well as GPUs: a 2048 shadow map draws about twice as fast
+         as 4096 in software, and the offscreen buffer fits the 640x480 videos and camera images. -->
+    <global offwidth="640" offheight="480"/>
+    <quality shadowsize="2048"/>
     <headlight ambient="0.3 0.3 0.3" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
   </visual>
 

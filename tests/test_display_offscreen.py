@@ -57,4 +57,3 @@ def test_a_paused_session_adds_no_frames(tmp_path):
         assert display.frames == written
     finally:
         display.close()
-    assert env.model.vis.quality.shadowsize == 4096  # the renderer's smaller shadow map left the model alone

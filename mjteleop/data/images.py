@@ -16,8 +16,6 @@ import numpy as np
 
 from mjteleop.data.layout import IMAGE_SUFFIX, DataError
 
-SHADOW_SIZE = 1024  # texels; the scenes ask for 4096 (a 64 MB depth texture per renderer, slow on a CPU)
-
 
 class CameraError(DataError):
     """A camera name or image size the scene cannot render."""
@@ -54,15 +52,10 @@ class CameraRenderer:
     def __init__(self, model: mujoco.MjModel, cameras: Sequence[str], height: int, width: int, shadows: bool = False) -> None:
         self.camera_ids = check_cameras(model, cameras, height, width)
         self.cameras = tuple(cameras)
-        quality = model.vis.quality
-        shadow_size = quality.shadowsize
-        quality.shadowsize = min(shadow_size, SHADOW_SIZE)
         try:
             self._renderer = mujoco.Renderer(model, height, width)
         except mujoco.FatalError as exc:
             raise CameraError(f"offscreen rendering failed ({exc}); without a display set MUJOCO_GL=egl") from exc
-        finally:
-            quality.shadowsize = shadow_size  # other renderers of this model keep the scene's quality
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(shadows)

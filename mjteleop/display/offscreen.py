@@ -20,7 +20,6 @@ from mjteleop.session import LoopStatus
 
 DEFAULT_CAMERA = "frontview"  # robosuite's default render camera
 WIDTH, HEIGHT = 640, 480
-SHADOW_SIZE = 2048  # px: the scenes ask for 4096, which costs ~100 ms per frame on a CPU renderer
 
 
 class OffscreenError(DisplayError):
@@ -35,19 +34,11 @@ class OffscreenVideo:
         self.env = env
         self.camera = camera_id(env.model, camera)
         self.video = VideoWriter(path, fps=1.0 / env.control_dt)  # before the GL context: a bad path fails fast
-        # The GL context takes its sizes from the model when it is made: a smaller shadow map and an
-        # offscreen buffer of just the video's size make it faster; the model is restored after.
-        visual = env.model.vis
-        loaded = visual.quality.shadowsize, visual.global_.offwidth, visual.global_.offheight
-        visual.quality.shadowsize = min(loaded[0], SHADOW_SIZE)
-        visual.global_.offwidth, visual.global_.offheight = width, height
         try:
             self.renderer = mujoco.Renderer(env.model, height, width)
         except (mujoco.FatalError, RuntimeError, ValueError, AttributeError, ImportError) as exc:  # GL setup failures
             self.video.close()
             raise OffscreenError(f"offscreen rendering failed ({str(exc).splitlines()[0]}); try MUJOCO_GL=egl") from exc
-        finally:
-            visual.quality.shadowsize, visual.global_.offwidth, visual.global_.offheight = loaded
         self.markers = TargetMarkers(env)
         self.frame = np.zeros((height, width, 3), dtype=np.uint8)
         self._drawn = (-1, -1)  # (episode, step) of the last frame

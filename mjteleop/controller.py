@@ -14,7 +14,7 @@ from mjteleop.ik.pose_target import Leash, PoseTarget, Workspace
 from mjteleop.ik.solver import IKSettings
 from mjteleop.ik.teleop import TeleopIK
 from mjteleop.sim.actuation import JointDriver, PDGains, TorqueDriver, compensates_gravity, driver_type, make_driver
-from mjteleop.sim.arm import Arm, ArmSpecError, actuator_joints, chain_joints, gripper_candidates, joint_actuators
+from mjteleop.sim.arm import Arm, ArmSpecError, actuator_joints, chain_joints, gripper_candidates, joint_actuators, name2id
 from mjteleop.sim.robot import hand_geoms
 
 log = logging.getLogger("mjteleop")
@@ -72,7 +72,7 @@ class TeleopController:
             if joint_ids.size == 0:
                 raise ArmSpecError(f"no actuated hinge or slide joint moves the end effector {site or body!r}")
         else:
-            joint_ids = np.array([_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
+            joint_ids = np.array([name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
         held = [int(j) for j in chain if j not in set(joint_ids.tolist())]
         for j in held:
             why = "has no actuator" if joint_actuators(model, np.array([j]))[0] < 0 else "is not one of the arm joints"
@@ -195,9 +195,9 @@ class TeleopController:
     @staticmethod
     def _grippers(model: mujoco.MjModel, joint_ids: np.ndarray, gripper: str | Sequence[str] | None) -> list[int]:
         if isinstance(gripper, str):
-            return [_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, gripper)]
+            return [name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, gripper)]
         if gripper is not None:
-            return [_id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, g) for g in gripper]
+            return [name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, g) for g in gripper]
         candidates = gripper_candidates(model, joint_ids, joint_actuators(model, joint_ids))
         if len(candidates) > 1:
             # Several candidates are one gripper only when each drives its own single finger joint.
@@ -250,17 +250,10 @@ class TeleopController:
         return "\n".join(lines)
 
 
-def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
-    idx = mujoco.mj_name2id(model, kind, name)
-    if idx < 0:
-        raise ArmSpecError(f"no {kind.name.removeprefix('mjOBJ_').lower()} named {name!r} in the model")
-    return idx
-
-
 def _frame_body(model: mujoco.MjModel, site: str | None, body: str | None) -> int:
     """The body that carries the end effector."""
     if (site is None) == (body is None):
         raise ArmSpecError("name the end effector by exactly one of site= or body=")
     if site is not None:
-        return int(model.site_bodyid[_id(model, mujoco.mjtObj.mjOBJ_SITE, site)])
-    return _id(model, mujoco.mjtObj.mjOBJ_BODY, body)
+        return int(model.site_bodyid[name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)])
+    return name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)

@@ -18,7 +18,8 @@ class ArmSpecError(MjteleopError):
     """The model has no arm matching the requested names, or the arm is ambiguous."""
 
 
-def _name2id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+def name2id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    """Id of a named element; raises :class:`ArmSpecError` saying what is missing."""
     idx = mujoco.mj_name2id(model, kind, name)
     if idx < 0:
         label = kind.name.removeprefix("mjOBJ_").lower()
@@ -121,22 +122,22 @@ class Arm:
         if (tcp_site is None) == (tcp_body is None):
             raise ArmSpecError("name the end effector by exactly one of a site or a body")
         if tcp_site is not None:
-            site = _name2id(model, mujoco.mjtObj.mjOBJ_SITE, tcp_site)
+            site = name2id(model, mujoco.mjtObj.mjOBJ_SITE, tcp_site)
             frame_body, ee_body, label = int(model.site_bodyid[site]), -1, f"site {tcp_site!r}"
         else:
             site = -1
-            frame_body = ee_body = _name2id(model, mujoco.mjtObj.mjOBJ_BODY, tcp_body)
+            frame_body = ee_body = name2id(model, mujoco.mjtObj.mjOBJ_BODY, tcp_body)
             label = f"body {tcp_body!r}"
         if joints is None:
             joint_ids = chain_joints(model, frame_body)
         else:
-            joint_ids = np.array([_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
+            joint_ids = np.array([name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
         if joint_ids.size == 0:
             raise ArmSpecError(f"no hinge or slide joints between {label} and the world")
 
         actuator_ids = joint_actuators(model, joint_ids)
         if gripper_actuator is not None:
-            gripper = _name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, gripper_actuator)
+            gripper = name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, gripper_actuator)
         else:
             candidates = gripper_candidates(model, joint_ids, actuator_ids)
             if len(candidates) > 1:

@@ -53,9 +53,10 @@ class SideEnv:
     """A virtual environment described by what pip installs into it, in order.
 
     ``steps`` are pip argument lists run one after the other (e.g. ``["robosuite==1.5.2"]``,
-    ``["--no-deps", "robomimic==0.3.0"]``); ``stubs`` maps a module name to the source of a stub
-    module written into the environment's site-packages (for module-level imports a client never
-    uses here, such as robomimic's ``egl_probe``).
+    ``["--no-deps", "robomimic==0.3.0"]``); ``stubs`` maps a dotted module name to the source of a stub
+    module written into the environment's site-packages as a package (``a.b`` becomes
+    ``a/b/__init__.py``), for module-level imports a client never uses here, such as robomimic's
+    ``egl_probe`` and ``torchvision``.
     """
 
     name: str
@@ -89,8 +90,8 @@ class SideEnv:
         if self.stubs:
             site = subprocess.run([str(folder / "bin" / "python"), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
                                   check=True, capture_output=True, text=True).stdout.strip()
-            for module, source in self.stubs.items():
-                (Path(site) / f"{module}.py").write_text(source)
+            for module, source in sorted(self.stubs.items()):
+                _write_stub(Path(site), module, source)
         (folder / ".complete").write_text(json.dumps(self.steps))
 
     def run(self, args: Sequence[str], *, timeout: float = 600, cwd: Path | None = None,
@@ -98,6 +99,17 @@ class SideEnv:
         """Run the environment's python with ``args``; output is captured as text."""
         return subprocess.run([str(self.python()), *args], capture_output=True, text=True, timeout=timeout,
                               cwd=cwd, env=env, check=False)
+
+
+def _write_stub(site: Path, module: str, source: str) -> None:
+    """Write module ``a.b.c`` as a package tree: a/__init__.py, a/b/__init__.py, a/b/c/__init__.py."""
+    folder = site.joinpath(*module.split("."))
+    folder.mkdir(parents=True, exist_ok=True)
+    parent = folder.parent
+    while parent != site:
+        (parent / "__init__.py").touch()  # keeps the source of a stub written for the parent
+        parent = parent.parent
+    (folder / "__init__.py").write_text(source)
 
 
 def _run(command: list[str]) -> None:

@@ -43,11 +43,19 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see {self.prog} --help)")
 
 
-def _task_command(args: argparse.Namespace) -> int:
-    from mjteleop.display import open_display, prepare_gl
+def _render_mode(args: argparse.Namespace) -> str | None:
+    """"native", "offscreen" or "none" for the commands that show the simulation; None for the others."""
+    if not hasattr(args, "render"):
+        return None
+    return args.render or ("offscreen" if args.video else "native")
 
-    mode = args.render or ("offscreen" if args.video else "native")
-    prepare_gl("offscreen" if args.cameras else mode)  # before MuJoCo is imported; camera observations render offscreen
+
+def _task_command(args: argparse.Namespace) -> int:
+    from mjteleop.display import open_display, prepare_gl, prepare_viewer
+
+    mode = _render_mode(args)
+    viewer = prepare_viewer() if mode == "native" else None  # these two before MuJoCo is imported
+    prepare_gl("offscreen" if args.cameras else mode)  # camera observations render offscreen
     from mjteleop.devices import make_device
     from mjteleop.env import TeleopEnv
     from mjteleop.session import Session
@@ -72,6 +80,7 @@ def _task_command(args: argparse.Namespace) -> int:
         marker_video=args.marker_video,
         marker_calibration=args.marker_calibration,
         plot=args.plot,
+        viewer=viewer,
     )
     recorder = display = None
     try:
@@ -194,10 +203,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _replay_command(args: argparse.Namespace) -> int:
-    from mjteleop.display import prepare_gl
+    from mjteleop.display import prepare_gl, prepare_viewer
 
-    mode = args.render or ("offscreen" if args.video else "native")
-    prepare_gl("offscreen" if args.video else mode)  # before MuJoCo is imported
+    mode = _render_mode(args)
+    if mode == "native":
+        prepare_viewer()  # before MuJoCo is imported, as is prepare_gl
+    prepare_gl("offscreen" if args.video else mode)
     from mjteleop.data.replay import Replayer
 
     replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera)
@@ -260,6 +271,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.showwarning = _show_warning
     try:
         args = build_parser().parse_args(argv)
+        if _render_mode(args) == "native":
+            from mjteleop.display.mjpython import relaunch_under_mjpython
+
+            relaunch_under_mjpython(sys.argv[1:] if argv is None else list(argv))  # macOS only
         return args.func(args)
     except MjteleopError as exc:
         print(f"mjteleop: error: {exc}", file=sys.stderr)

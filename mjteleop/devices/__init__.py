@@ -22,7 +22,11 @@ def make_device(
     rot_sensitivity: float = 1.0,
     **options: Any,
 ) -> Device:
-    """Open the device called ``name``; ``options`` are that device's own settings."""
+    """Open the device called ``name``; ``options`` are that device's own settings.
+
+    ``viewer`` (the window system of a viewer window that will forward its key presses, see
+    :func:`mjteleop.display.viewer_window_system`, or None) lets the keyboard fall back to them.
+    """
     sensitivity = {"pos_sensitivity": pos_sensitivity, "rot_sensitivity": rot_sensitivity}
     if name == "scripted":
         from mjteleop.devices.scripted import ScriptedExpert
@@ -35,7 +39,7 @@ def make_device(
     if name == "keyboard":
         from mjteleop.devices.keyboard import Keyboard
 
-        return Keyboard(mapping_file=options.get("mapping"), **sensitivity)
+        return Keyboard(mapping_file=options.get("mapping"), viewer=options.get("viewer"), **sensitivity)
     if name == "spacemouse":
         from mjteleop.devices.spacemouse import SpaceMouse
 

@@ -17,6 +17,13 @@ Enter                  toggle gripper
 9 / 8 / 7 / F12        reset episode / pause / switch arm / quit
 =====================  =================================================
 
+Where key releases cannot be observed (pynput without a working backend, e.g. a Wayland
+session without XWayland, or a viewer that is a native Wayland window) and a viewer window
+forwards its key presses, the keyboard falls back to them, press-to-nudge instead of
+hold-to-move: each press of a motion key moves the target by ``NUDGE`` of a full step (2 cm or
+0.2 rad), Shift pressed just before a key makes it rotate, and the action keys work as before.
+It says so in one warning line. Without a viewer it stays a one-line :class:`DeviceError`.
+
 A mapping file (same format as the gamepad's, ``[axes]`` and ``[buttons]`` tables) rebinds
 any of them; key names are pynput's (``up``, ``page_down``, ``f12``, ``enter``) or a single
 character, optionally prefixed ``shift+``.
@@ -25,10 +32,11 @@ character, optionally prefixed ``shift+``.
 from __future__ import annotations
 
 import threading
+import warnings
 from pathlib import Path
 from typing import Any
 
-from mjteleop.command import Command, Event
+from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION, Command, Event
 from mjteleop.devices.device import Device, DeviceError, Observation
 from mjteleop.devices.gamepad_mapping import (
     ACTIONS,
@@ -46,6 +54,7 @@ SPECIAL_KEYS = frozenset({
     *(f"f{i}" for i in range(1, 21)),
 })
 SHIFT_KEYS = frozenset({"shift", "shift_l", "shift_r"})
+NUDGE = 0.4  # press-to-nudge: one press moves the target this share of a full control step
 _ACTION_EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT, "switch_arm": Event.SWITCH_ARM}
 
 DEFAULT_BINDINGS = Bindings(
@@ -59,6 +68,10 @@ DEFAULT_BINDINGS = Bindings(
     },
     buttons={"gripper": "enter", "reset": "9", "pause": "8", "quit": "f12", "switch_arm": "7"},
 )
+
+
+class KeyboardFallbackWarning(UserWarning):
+    """Key releases cannot be observed: the keyboard nudges on the viewer's key presses instead."""
 
 
 class _KeyNames:
@@ -89,7 +102,12 @@ def _split(binding: str) -> tuple[str, bool]:
 
 
 class Keyboard(Device):
-    """Keys held down move the arm; each press of an action key fires once (auto-repeat ignored)."""
+    """Keys held down move the arm; each press of an action key fires once (auto-repeat ignored).
+
+    ``viewer`` is the window system of the viewer window that forwards its key presses to
+    :meth:`key_pressed` ("x11", "wayland", ...; None: no viewer): the fallback where pynput
+    cannot observe key releases. ``presses_only`` says whether that fallback is in use.
+    """
 
     name = "keyboard"
 
@@ -99,6 +117,7 @@ class Keyboard(Device):
         rot_sensitivity: float = 1.0,
         *,
         mapping_file: str | Path | None = None,
+        viewer: str | None = None,
     ) -> None:
         super().__init__(pos_sensitivity, rot_sensitivity)
         self.key_bindings = load_bindings(mapping_file)
@@ -115,11 +134,33 @@ class Keyboard(Device):
         self._lock = threading.Lock()
         self._linear = [0.0, 0.0, 0.0]
         self._angular = [0.0, 0.0, 0.0]
-        self._listener = _start_listener(self._on_press, self._on_release)
+        self._nudges = [0.0] * 6  # press-to-nudge: presses since the last read, per twist component
+        self._shift_pressed = False
+        try:
+            self._listener = _start_listener(self._on_press, self._on_release)
+        except DeviceError as error:
+            if viewer is None:
+                raise
+            self._listener, reason = None, str(error)
+        if self._listener is not None and viewer == "wayland":
+            self.close()
+            reason = "keyboard input unavailable: pynput cannot hear the viewer, a native Wayland window"
+        self.presses_only = self._listener is None
+        if self.presses_only:
+            step_cm = NUDGE * MAX_STEP_TRANSLATION * self.pos_sensitivity * 100
+            step_rad = NUDGE * MAX_STEP_ROTATION * self.rot_sensitivity
+            warnings.warn(
+                f"{reason}; the keyboard uses the viewer's key presses instead, press-to-nudge instead "
+                f"of hold-to-move: each key press in the viewer window moves {step_cm:.3g} cm or "
+                f"{step_rad:.3g} rad (Shift just before a key rotates), holding a key does not repeat",
+                KeyboardFallbackWarning, stacklevel=2,
+            )
 
     def read(self, observation: Observation) -> Command:
         """Twist from the keys held right now; toggles and events pressed since the last read."""
         command = self.command
+        if self.presses_only:
+            return self._read_nudges()
         with self._lock:
             held = self._held
             shift = not SHIFT_KEYS.isdisjoint(held)
@@ -141,7 +182,45 @@ class Keyboard(Device):
         with self._lock:
             self._toggles = 0
             self._events = Event.NONE
+            self._nudges = [0.0] * 6
+            self._shift_pressed = False
         super().reset()
+
+    def key_pressed(self, key: str) -> bool:
+        """A key pressed in the viewer window: used only by press-to-nudge (pynput hears keys itself)."""
+        if not self.presses_only:
+            return False
+        with self._lock:
+            if key in SHIFT_KEYS:
+                self._shift_pressed = True
+                return True
+            shift, self._shift_pressed = self._shift_pressed, False
+            used = False
+            for i, (positive, negative, gain) in enumerate(self._axes):
+                if positive == (key, shift):
+                    self._nudges[i] += gain
+                    used = True
+                elif negative == (key, shift):
+                    self._nudges[i] -= gain
+                    used = True
+            action = self._actions.get(key)
+            if action == "gripper":
+                self._toggles += 1
+            elif action is not None:
+                self._events |= _ACTION_EVENTS[action]
+            return used or action is not None
+
+    def _read_nudges(self) -> Command:
+        """Press-to-nudge: the presses since the last read, ``NUDGE`` of a full step each."""
+        command = self.command
+        with self._lock:
+            nudges, self._nudges = self._nudges, [0.0] * 6
+            toggles, self._toggles = self._toggles, 0
+            command.events, self._events = self._events, Event.NONE
+        if toggles % 2:
+            command.gripper = -command.gripper
+        self._set_twist([NUDGE * n for n in nudges[:3]], [NUDGE * n for n in nudges[3:]])
+        return command
 
     def close(self) -> None:
         """Stop the key listener (a daemon thread; on X11 it exits at the next key event)."""
@@ -231,6 +310,10 @@ def _start_listener(on_press: Any, on_release: Any) -> Any:
     listener = keyboard.Listener(on_press=on_press, on_release=on_release)
     listener.start()
     listener.wait()
+    if getattr(listener, "IS_TRUSTED", True) is False:  # macOS, pynput's darwin backend only
+        listener.stop()
+        raise DeviceError("keyboard input unavailable: macOS does not let this terminal watch keys "
+                          "(allow it in System Settings > Privacy & Security > Accessibility and Input Monitoring)")
     if not listener.running:
         raise DeviceError("keyboard input unavailable: pynput's listener did not start")
     return listener

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -31,6 +32,37 @@ def prepare_gl(mode: str) -> None:
     unless ``MUJOCO_GL`` already says otherwise."""
     if mode == "offscreen" and sys.platform.startswith("linux") and not os.environ.get("MUJOCO_GL"):
         os.environ["MUJOCO_GL"] = "egl"
+
+
+def viewer_window_system(environ: Mapping[str, str] | None = None, platform: str | None = None) -> str:
+    """The window system of the viewer window: "x11", "wayland", "cocoa" or "win32".
+
+    In a Wayland session with XWayland (``DISPLAY`` set too) the viewer is an X11 window, so
+    that the keyboard's pynput hook, which hears X11 clients only, sees its keys; a native
+    Wayland window only where there is no XWayland, or where ``PYGLFW_LIBRARY_VARIANT`` asks.
+    """
+    environ = os.environ if environ is None else environ
+    platform = sys.platform if platform is None else platform
+    if platform == "darwin":
+        return "cocoa"
+    if platform == "win32":
+        return "win32"
+    chosen = environ.get("PYGLFW_LIBRARY_VARIANT", "").lower()
+    if chosen in ("x11", "wayland"):
+        return chosen
+    if environ.get("WAYLAND_DISPLAY") and not environ.get("DISPLAY"):
+        return "wayland"
+    return "x11"
+
+
+def prepare_viewer() -> str:
+    """Call before MuJoCo is imported: point pyGLFW at the library of :func:`viewer_window_system`
+    (its own default follows ``XDG_SESSION_TYPE``, which would make a native Wayland window even
+    where XWayland is there). Returns the window system."""
+    system = viewer_window_system()
+    if system in ("x11", "wayland"):
+        os.environ["PYGLFW_LIBRARY_VARIANT"] = system
+    return system
 
 
 def open_display(

@@ -13,6 +13,7 @@ ends the session.
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 import warnings
@@ -23,7 +24,7 @@ import numpy as np
 
 from mjteleop.devices.device import Device
 from mjteleop.devices.mouse import MouseTarget
-from mjteleop.display import DisplayError
+from mjteleop.display import DisplayError, viewer_window_system
 from mjteleop.display.camera import camera_id
 from mjteleop.display.drag_target import DragTarget
 from mjteleop.display.markers import TargetMarkers
@@ -51,7 +52,7 @@ def _key_names() -> dict[int, str]:
         glfw.KEY_BACKSPACE: "backspace", glfw.KEY_ESCAPE: "esc", glfw.KEY_INSERT: "insert",
         glfw.KEY_DELETE: "delete", glfw.KEY_HOME: "home", glfw.KEY_END: "end", glfw.KEY_PAGE_UP: "page_up",
         glfw.KEY_PAGE_DOWN: "page_down", glfw.KEY_UP: "up", glfw.KEY_DOWN: "down", glfw.KEY_LEFT: "left",
-        glfw.KEY_RIGHT: "right",
+        glfw.KEY_RIGHT: "right", glfw.KEY_LEFT_SHIFT: "shift", glfw.KEY_RIGHT_SHIFT: "shift",
     })
     return names
 
@@ -60,16 +61,28 @@ def check_display() -> None:
     """Raise :class:`NoDisplayError` (one line, with a way out) if GLFW cannot reach a display."""
     import glfw
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # pyGLFW reports its errors as warnings; we report them once
-        if glfw.init():
-            return
-        _, description = glfw.get_error()
-    reason = description.decode() if isinstance(description, bytes) else str(description or "GLFW cannot start")
+    reason = _no_wayland_socket() if viewer_window_system() == "wayland" else None
+    if reason is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # pyGLFW reports its errors as warnings; we report them once
+            if glfw.init():
+                return
+            _, description = glfw.get_error()
+        reason = description.decode() if isinstance(description, bytes) else str(description or "GLFW cannot start")
     raise NoDisplayError(
         f"no display for the viewer window ({reason.rstrip('.')}); "
         "use --render offscreen --video OUT.mp4, or --render none"
     )
+
+
+def _no_wayland_socket() -> str | None:
+    """Why no Wayland compositor can be reached, found before libwayland prints its own lines."""
+    name = os.environ.get("WAYLAND_DISPLAY") or "wayland-0"
+    runtime = os.environ.get("XDG_RUNTIME_DIR")
+    if not os.path.isabs(name) and not runtime:
+        return f"Wayland: XDG_RUNTIME_DIR is not set, so there is no socket for WAYLAND_DISPLAY={name}"
+    socket = name if os.path.isabs(name) else os.path.join(runtime, name)
+    return None if os.path.exists(socket) else f"Wayland: no compositor socket at {socket}"
 
 
 class _TextFeed:

@@ -305,7 +305,7 @@ def _start_listener(on_press: Any, on_release: Any) -> Any:
             raise DeviceError("the keyboard needs pynput: pip install pynput") from None
         raise
     except ImportError as error:
-        reason = str(error).splitlines()[0]
+        reason = next(iter(str(error).splitlines()), "") or "no working backend"  # pynput may say nothing
         raise DeviceError(f"keyboard input unavailable (pynput: {reason})") from None
     listener = keyboard.Listener(on_press=on_press, on_release=on_release)
     listener.start()

@@ -45,7 +45,7 @@ def stub_mjpython(folder: Path) -> Path:
 
 
 def test_mjpython_command_beside_python_then_path_else_one_line(tmp_path, monkeypatch):
-    args = ["lift", "--device", "xbox"]
+    args = ["lift", "--device", "xbox", "--out", "my demos.hdf5"]
     python = str(tmp_path / "venv" / "bin" / "python")
     elsewhere = tmp_path / "elsewhere"
     env = {"PATH": str(elsewhere)}
@@ -55,7 +55,7 @@ def test_mjpython_command_beside_python_then_path_else_one_line(tmp_path, monkey
     with pytest.raises(MjpythonError) as error:  # nowhere: one line that says how to run it
         mjpython_command(args, platform="darwin", executable=python, environ=env)
     message = str(error.value)
-    assert "\n" not in message and "run: mjpython -m mjteleop lift --device xbox " in message
+    assert "\n" not in message and "run: mjpython -m mjteleop lift --device xbox --out 'my demos.hdf5' " in message
     assert "--render offscreen --video OUT.mp4, or --render none" in message
 
     on_path = stub_mjpython(elsewhere)
@@ -167,7 +167,8 @@ NO_DISPLAY_KEYBOARD = textwrap.dedent("""
         keyboard.key_pressed(key)
     first = keyboard.read({})
     report = {"presses_only": keyboard.presses_only, "warnings": [str(w.message) for w in caught],
-              "categories": [w.category.__name__ for w in caught], "twist": first.twist.tolist(),
+              "categories": [w.category.__name__ for w in caught], "status": keyboard.status,
+              "twist": first.twist.tolist(),
               "gripper": first.gripper, "reset": bool(first.events & Event.RESET),
               "next": keyboard.read({}).twist.tolist()}
     keyboard.reset()
@@ -187,6 +188,7 @@ def test_wayland_without_xwayland_chooses_press_to_nudge_with_one_note():
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
     assert report["presses_only"] and report["categories"] == ["KeyboardFallbackWarning"]
+    assert report["status"] == "keyboard: press-to-nudge"
     note = report["warnings"][0]
     assert "\n" not in note and note.startswith("keyboard input unavailable (pynput: ")  # pynput's real failure
     assert "press-to-nudge instead of hold-to-move" in note and "2 cm or 0.2 rad" in note
@@ -264,3 +266,24 @@ def test_press_to_nudge_in_a_real_viewer_window(screen, tmp_path):
     nudge_mm = 0.4 * MAX_STEP_TRANSLATION * 1e3
     assert np.allclose(moved, [3 * nudge_mm, nudge_mm, 2 * nudge_mm], atol=3.0), moved
     assert abs(turned - np.degrees(0.4 * MAX_STEP_ROTATION)) < 2.0, turned  # Shift + End turned the hand once
+
+
+def test_a_working_pynput_cannot_hear_a_native_wayland_viewer(xserver):
+    """pynput's X11 hook runs (a real X display), but the viewer would be a native Wayland window."""
+    env = {**xserver, "WAYLAND_DISPLAY": "wayland-mjteleop-test", "PYGLFW_LIBRARY_VARIANT": "wayland"}
+    script = textwrap.dedent("""
+        import json, os, warnings
+        from mjteleop.devices import make_device
+        from mjteleop.display import viewer_window_system
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            keyboard = make_device("keyboard", viewer=viewer_window_system())
+        print(json.dumps({"presses_only": keyboard.presses_only, "warnings": [str(w.message) for w in caught]}))
+        os._exit(0)  # pynput's stopped X11 listener leaves only at the next key event
+    """)
+    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert report["presses_only"] and len(report["warnings"]) == 1
+    assert report["warnings"][0].startswith(
+        "keyboard input unavailable: pynput cannot hear the viewer, a native Wayland window; ")

@@ -186,6 +186,11 @@ class Keyboard(Device):
             self._shift_pressed = False
         super().reset()
 
+    @property
+    def status(self) -> str:
+        """``keyboard``, or ``keyboard: press-to-nudge`` in the fallback."""
+        return f"{self.name}: press-to-nudge" if self.presses_only else self.name
+
     def key_pressed(self, key: str) -> bool:
         """A key pressed in the viewer window: used only by press-to-nudge (pynput hears keys itself)."""
         if not self.presses_only:

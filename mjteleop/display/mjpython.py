@@ -10,6 +10,7 @@ need it, and nothing changes on Linux or Windows.
 from __future__ import annotations
 
 import os
+import shlex
 import shutil
 import sys
 from collections.abc import Mapping, Sequence
@@ -51,7 +52,7 @@ def mjpython_command(
     environ = os.environ if environ is None else environ
     if platform != "darwin" or under_mjpython():
         return None
-    how = f"run: mjpython -m mjteleop {' '.join(args)}".rstrip()
+    how = f"run: {shlex.join(['mjpython', '-m', 'mjteleop', *args])}"
     if environ.get(RELAUNCHED):
         raise MjpythonError(f"the viewer still is not under mjpython after re-running under it; {how}")
     mjpython = find_mjpython(executable, environ.get("PATH"))

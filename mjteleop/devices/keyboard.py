@@ -136,6 +136,7 @@ class Keyboard(Device):
         self._angular = [0.0, 0.0, 0.0]
         self._nudges = [0.0] * 6  # press-to-nudge: presses since the last read, per twist component
         self._shift_pressed = False
+        reason = ""
         try:
             self._listener = _start_listener(self._on_press, self._on_release)
         except DeviceError as error:

@@ -217,10 +217,15 @@ def test_the_cli_says_so_in_one_line_and_still_fails_cleanly_without_a_composito
     assert proc.stderr.startswith("mjteleop: error: keyboard input unavailable (pynput: ")
 
 
-def test_press_to_nudge_in_a_real_viewer_window(screen, tmp_path):
-    """A Wayland session with XWayland whose pynput has no working backend (it has no Wayland one)."""
-    env = {**screen.env, "WAYLAND_DISPLAY": "wayland-mjteleop-test", "PYNPUT_BACKEND": "wayland"}
-    out = tmp_path / "demos.hdf5"
+# A Wayland session with XWayland, as a desktop has it; no compositor here, so only XWayland's
+# X server (Xvfb) can show the window: the viewer appears only if it is made an X11 window.
+XWAYLAND_SESSION = {"WAYLAND_DISPLAY": "wayland-mjteleop-test", "XDG_SESSION_TYPE": "wayland"}
+
+
+def keyboard_session(screen, env: dict[str, str], out: Path, press) -> tuple[str, dict]:
+    """``mjteleop lift --device keyboard`` in a real viewer window; ``press(run)`` sends the keys, F12 ends it.
+
+    Returns stderr and the recorded episode's actions, TCP positions and quaternions."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "mjteleop", "lift", "--device", "keyboard", "--out", str(out), "--keep-failed",
          "--episodes", "1", "--camera", "frontview"],
@@ -230,12 +235,7 @@ def test_press_to_nudge_in_a_real_viewer_window(screen, tmp_path):
         wid = screen.wait_for_window(proc)[0]
         time.sleep(1.0)
         screen.run("xdotool", "windowfocus", "--sync", str(wid))
-        for key in ["Up", "Up", "Up", "Home", "Home", "shift+End", "Return"]:
-            screen.run("xdotool", "key", key)
-            time.sleep(0.3)  # a few control steps apart: one nudge per step
-        screen.run("xdotool", "keydown", "Delete")
-        time.sleep(1.2)  # held past X's auto-repeat delay: still one nudge
-        screen.run("xdotool", "keyup", "Delete")
+        press(lambda *args: screen.run("xdotool", *args))
         time.sleep(1.5)  # the arm settles on its target
         screen.run("xdotool", "key", "F12")
         _, err = proc.communicate(timeout=60)
@@ -243,22 +243,34 @@ def test_press_to_nudge_in_a_real_viewer_window(screen, tmp_path):
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-
     assert proc.returncode == 0 and "Traceback" not in err, err
-    notes = [line for line in err.splitlines() if "press-to-nudge" in line]
-    assert len(notes) == 1 and notes[0].startswith("mjteleop: warning: keyboard input unavailable (pynput: ")
     with h5py.File(out) as f:
         demo = f["data/demo_1"]
-        actions = demo["actions"][:]
-        eef = demo["obs/robot0_eef_pos"][:]
-        quat = demo["obs/robot0_eef_quat"][:]
-        ended_by = demo.attrs["ended_by"]
+        assert demo.attrs["ended_by"] == "quit"
+        episode = {k: demo[k][:] for k in ("actions", "obs/robot0_eef_pos", "obs/robot0_eef_quat")}
+    return err, episode
+
+
+def test_press_to_nudge_in_a_real_viewer_window(screen, tmp_path):
+    """XWayland is there, but pynput has no working backend (it has none for Wayland)."""
+    def press(xdotool):
+        for key in ["Up", "Up", "Up", "Home", "Home", "shift+End", "Return"]:
+            xdotool("key", key)
+            time.sleep(0.3)  # a few control steps apart: one nudge per step
+        xdotool("keydown", "Delete")
+        time.sleep(1.2)  # held past X's auto-repeat delay: still one nudge
+        xdotool("keyup", "Delete")
+
+    env = {**screen.env, **XWAYLAND_SESSION, "PYNPUT_BACKEND": "wayland"}
+    err, episode = keyboard_session(screen, env, tmp_path / "demos.hdf5", press)
+    notes = [line for line in err.splitlines() if "press-to-nudge" in line]
+    assert len(notes) == 1 and notes[0].startswith("mjteleop: warning: keyboard input unavailable (pynput: ")
+    actions, eef, quat = episode["actions"], episode["obs/robot0_eef_pos"], episode["obs/robot0_eef_quat"]
     moving = actions[np.abs(actions[:, :6]).sum(axis=1) > 0, :6]
     moved = (eef[-1] - eef[0]) * 1e3
     turned = np.degrees(2 * np.arccos(min(1.0, abs(float(quat[0] @ quat[-1])))))
     print(f"\npress-to-nudge: {len(moving)} nudged steps of {len(actions)}; TCP moved {np.round(moved, 1)} mm, "
           f"turned {turned:.1f} deg")
-    assert ended_by == "quit"
     # each press one nudge of 0.4 (two presses may share a step on a busy machine); holding Delete: one
     assert np.allclose(actions[:, :6].sum(axis=0), [3 * 0.4, 0.4, 2 * 0.4, 0, 0, -0.4]), moving
     assert np.allclose(moving / 0.4, np.round(moving / 0.4)) and len(moving) >= 5, moving
@@ -266,6 +278,24 @@ def test_press_to_nudge_in_a_real_viewer_window(screen, tmp_path):
     nudge_mm = 0.4 * MAX_STEP_TRANSLATION * 1e3
     assert np.allclose(moved, [3 * nudge_mm, nudge_mm, 2 * nudge_mm], atol=3.0), moved
     assert abs(turned - np.degrees(0.4 * MAX_STEP_ROTATION)) < 2.0, turned  # Shift + End turned the hand once
+
+
+def test_xwayland_viewer_keeps_hold_to_move(screen, tmp_path):
+    """pynput works: the viewer is made an XWayland window, so its hook hears the viewer's keys."""
+    def press(xdotool):
+        xdotool("keydown", "Home")
+        time.sleep(1.0)
+        xdotool("keyup", "Home")
+
+    err, episode = keyboard_session(screen, {**screen.env, **XWAYLAND_SESSION}, tmp_path / "demos.hdf5", press)
+    assert "press-to-nudge" not in err and "warning" not in err, err
+    up = episode["actions"][:, 2]
+    moved = (episode["obs/robot0_eef_pos"][-1] - episode["obs/robot0_eef_pos"][0]) * 1e3
+    held = int((up == 1.0).sum())
+    print(f"\nXWayland hold-to-move: Home held 1 s -> {held} steps at +z, TCP rose {moved[2]:.0f} mm")
+    assert 10 <= held <= 30 and set(np.unique(up)) <= {0.0, 1.0}  # about 20 steps of 50 ms, full speed
+    assert np.ptp(np.flatnonzero(up)) == held - 1  # one run of steps: held, then released
+    assert moved[2] > 100 and abs(moved[0]) < 10 and abs(moved[1]) < 10, moved
 
 
 def test_a_working_pynput_cannot_hear_a_native_wayland_viewer(xserver):

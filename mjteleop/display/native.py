@@ -7,7 +7,7 @@ each frame, so nothing done in the window (dragging the mouse target, pushing a 
 viewer's reset or sliders) changes the simulation: only the device does, through its actions. The status text goes to the viewer from a small thread,
 because ``set_texts`` waits for the viewer to draw a frame (~0.2 s with a software renderer). The session's only own key is
 F9 (help); every other key press goes to the device's ``key_pressed`` (the mouse and marker
-devices use it). Closing the window
+devices use it, and the keyboard where pynput cannot hear keys). Closing the window
 ends the session.
 """
 

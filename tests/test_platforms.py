@@ -1,9 +1,10 @@
 """The platform paths that can run on Linux: macOS's mjpython re-run, Wayland and a keyboard without pynput.
 
-The mjpython tests inject ``sys.platform`` and the executable's location, and really ``exec`` a
-stub ``mjpython`` that records its argv and exits with a known code. The keyboard fallback runs
-pynput for real where it has no backend (no X display in a Wayland session; a backend name it
-does not have), and its press-to-nudge drives a real viewer window under Xvfb with xdotool.
+The mjpython tests inject the platform ("darwin" for ``sys.platform``) and the executable's
+location, and really ``exec`` a stub ``mjpython`` that records its argv and exits with a known
+code. The keyboard fallback runs pynput for real where it has no backend (no X display in a
+Wayland session; a backend name it does not have), and its press-to-nudge, like hold-to-move
+through XWayland, drives a real viewer window under Xvfb with xdotool.
 """
 
 from __future__ import annotations

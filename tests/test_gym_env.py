@@ -1,0 +1,127 @@
+"""The Gymnasium environments: Gymnasium's own checker, exact replay of a recorded demo, random steps."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from importlib.metadata import entry_points
+
+import gymnasium
+import h5py
+import mujoco
+import numpy as np
+import pytest
+from data_files import record
+
+import mjteleop.gym  # noqa: F401  registers mjteleop/Lift-v0 and mjteleop/Stack-v0
+from mjteleop.data.layout import STATE_FLAGS
+
+CHECK_ENV = """
+import warnings, gymnasium, mjteleop.gym
+from gymnasium.utils.env_checker import check_env
+for name in ("Lift-v0", "Stack-v0"):
+    env = gymnasium.make("mjteleop/" + name)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    others = {str(w.message) for w in caught if "infinity" not in str(w.message)}
+    print(name, "passed", len(caught), "warnings, others:", sorted(others))
+"""
+
+
+def test_importing_registers_both_ids_without_loading_mujoco():
+    code = "import sys, gymnasium, mjteleop.gym; print(sorted(k for k in gymnasium.registry if k.startswith('mjteleop/')), 'mujoco' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60).stdout
+    assert out.split("]")[0] + "]" == "['mjteleop/Lift-v0', 'mjteleop/Stack-v0']"
+    assert out.strip().endswith("False")
+    (plugin,) = [ep for ep in entry_points(group="gymnasium.envs") if ep.name == "mjteleop"]
+    assert plugin.value == "mjteleop.gym:register_envs"
+    plugin.load()()  # what a plugin loader does: registering again is harmless
+    assert gymnasium.spec("mjteleop/Lift-v0").max_episode_steps == 1000
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="the human render mode needs an X server: apt-get install xvfb")
+def test_gymnasium_check_env_passes_for_both_envs_with_every_render_mode():
+    """check_env makes each env again with render_mode "human" (the viewer) and "rgb_array"."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY")}
+    proc = subprocess.run(["xvfb-run", "-a", sys.executable, "-c", CHECK_ENV], capture_output=True, text=True,
+                          timeout=300, env=env, check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    lines = proc.stdout.strip().splitlines()
+    assert [line.split(" warnings")[0].rsplit(" ", 1)[0] for line in lines] == ["Lift-v0 passed", "Stack-v0 passed"]
+    assert all(line.endswith("others: []") for line in lines), lines
+
+
+def test_recorded_actions_through_gymnasium_make_reach_the_recorded_states_exactly(tmp_path):
+    path = tmp_path / "demo.hdf5"
+    assert record(path, episodes=1, seed=3) == 0
+    with h5py.File(path) as f:
+        demo = f["data/demo_1"]
+        seed = int(demo.attrs["seed"])
+        actions, states, physics = demo["actions"][()], demo["states"][()], demo["physics_state"][()]
+        rewards = demo["rewards"][()]
+        last_obs = {key: demo["next_obs"][key][()][-1] for key in demo["next_obs"]}
+    env = gymnasium.make("mjteleop/Lift-v0")
+    raw = env.unwrapped.teleop
+    obs, _ = env.reset(seed=seed)
+    state = np.zeros(physics.shape[1])
+    state_divergence = physics_divergence = 0.0
+    for i, action in enumerate(actions):
+        state_divergence = max(state_divergence, np.abs(np.concatenate(([raw.data.time], raw.data.qpos, raw.data.qvel)) - states[i]).max())
+        mujoco.mj_getState(raw.model, raw.data, state, STATE_FLAGS)
+        physics_divergence = max(physics_divergence, np.abs(state - physics[i]).max())
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert reward == rewards[i]
+        assert terminated == (i == len(actions) - 1), i  # the collector ended this demo on held success
+    assert state_divergence == 0.0 and physics_divergence == 0.0
+    assert sorted(obs) == sorted(last_obs)
+    assert max(np.abs(obs[key] - last_obs[key]).max() for key in obs) == 0.0
+    assert info["success"] and not truncated
+    env.close()
+
+
+def test_a_thousand_random_steps_stay_finite_in_the_spaces():
+    env = gymnasium.make("mjteleop/Stack-v0")
+    env.action_space.seed(7)
+    obs, _ = env.reset(seed=7)
+    episodes, truncations = 1, 0
+    for _ in range(1000):
+        obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
+        assert np.isfinite(reward)
+        assert all(np.isfinite(value).all() for value in obs.values())
+        assert env.observation_space.contains(obs)
+        if terminated or truncated:
+            truncations += int(truncated)
+            obs, _ = env.reset()
+            episodes += 1
+    assert episodes == 2 and truncations == 1  # 1000 random steps: exactly one horizon, no success
+    env.close()
+
+
+def test_camera_observations_and_rgb_frames_are_rendered_images():
+    env = gymnasium.make("mjteleop/Lift-v0", cameras=("agentview",), image_size=64, render_mode="rgb_array")
+    obs, _ = env.reset(seed=0)
+    image = obs["agentview_image"]
+    assert image.shape == (64, 64, 3) and image.dtype == np.uint8 and image.std() > 10
+    frame = env.render()
+    assert frame.shape == (480, 640, 3) and frame.std() > 10
+    obs2, *_ = env.step(np.r_[0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0])  # the arm rises 5 cm: the image changes
+    assert np.abs(obs2["agentview_image"].astype(int) - image).max() > 30
+    env.close()
+
+
+def test_robot_xml_option_puts_another_arm_in_the_scene_and_it_follows_actions():
+    torque_arm = os.path.join(os.path.dirname(__file__), "models", "torque_arm.xml")
+    env = gymnasium.make("mjteleop/Lift-v0", robot_xml=torque_arm, ee_site="tcp")
+    assert env.unwrapped.teleop.robot.name == "torque_arm"
+    obs, _ = env.reset(seed=0)
+    start = obs["robot0_eef_pos"].copy()
+    for _ in range(10):  # 10 steps of 1 cm up
+        obs, *_ = env.step(np.r_[0.0, 0.0, 0.2, 0.0, 0.0, 0.0, -1.0])
+    for _ in range(20):
+        obs, *_ = env.step(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0])
+    rise_mm = (obs["robot0_eef_pos"][2] - start[2]) * 1e3
+    assert abs(rise_mm - 100.0) < 5.0, rise_mm
+    env.close()

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 from mjteleop.errors import MjteleopError
 
 if TYPE_CHECKING:
+    from mjteleop.devices.device import Device
     from mjteleop.sim.robot import Robot
     from mjteleop.sim.scene import Scene
     from mjteleop.data.recorder import HDF5Recorder
@@ -32,6 +33,9 @@ in the viewer: F9 shows the device's controls; closing the window ends the sessi
 """
 
 
+EVALUATION_EPISODES = 10  # --device none --policy ... without --episodes
+
+
 class UsageError(MjteleopError):
     """The command line itself is wrong."""
 
@@ -46,9 +50,13 @@ class _Parser(argparse.ArgumentParser):
 def _task_command(args: argparse.Namespace) -> int:
     from mjteleop.display import open_display, prepare_gl
 
-    mode = args.render or ("offscreen" if args.video else "native")
+    if args.device == "none" and args.policy is None:
+        raise UsageError("--device none runs a policy on its own: add --policy MODULE:CALLABLE (or scripted, robomimic:PATH.pth)")
+    if args.device == "mouse" and args.policy is not None:
+        raise UsageError("--policy takes over from twist devices (xbox, gamepad, keyboard, spacemouse, marker), not the mouse")
+    evaluation = args.device == "none"
+    mode = args.render or ("offscreen" if args.video else ("none" if evaluation else "native"))
     prepare_gl("offscreen" if args.cameras else mode)  # before MuJoCo is imported; camera observations render offscreen
-    from mjteleop.devices import make_device
     from mjteleop.env import TeleopEnv
     from mjteleop.session import Session
 
@@ -61,7 +69,41 @@ def _task_command(args: argparse.Namespace) -> int:
         env = TeleopEnv(args.task, scene=drag_target_scene(args.task))
     else:
         env = TeleopEnv(args.task, robot=robot, scene=scene)
-    device = make_device(
+    policy = _policy(args) if args.policy is not None else None  # before the device: a bad --policy opens nothing
+    device = policy if evaluation else _device(args)
+    if policy is not None and not evaluation:
+        from mjteleop.devices.takeover import Takeover
+
+        device = Takeover(policy, device, grace_steps=args.takeover_grace, button=device.has_takeover_button)
+    recorder = display = None
+    try:
+        recorder = _recorder(args, env, device)
+        display = open_display(mode, env, device, camera=args.camera, video=args.video)
+        for control, effect in device.bindings():
+            print(f"  {control:<28} {effect}")
+        max_fr = args.max_fr if args.max_fr is not None else (0.0 if evaluation and mode != "native" else 20.0)
+        session = Session(env, device, max_fr=max_fr, recorder=recorder, display=display)
+        episodes = args.episodes if args.episodes is not None or not evaluation else EVALUATION_EPISODES
+        results = session.run(episodes, args.seed)
+    finally:
+        if display is not None:
+            display.close()
+        device.close()
+        if recorder is not None:
+            recorder.close()
+            print(f"{recorder.kept} episodes written to {recorder.path}")
+    if results:
+        rate = sum(r.success for r in results) / len(results)
+        length = sum(r.steps for r in results) / len(results)
+        print(f"{len(results)} episodes, success rate {rate:.0%}, mean length {length:.1f} steps")
+    return 0
+
+
+def _device(args: argparse.Namespace) -> Device:
+    """The human input device --device names."""
+    from mjteleop.devices import make_device
+
+    return make_device(
         args.device,
         task=args.task,
         seed=args.seed,
@@ -73,28 +115,16 @@ def _task_command(args: argparse.Namespace) -> int:
         marker_calibration=args.marker_calibration,
         plot=args.plot,
     )
-    recorder = display = None
-    try:
-        recorder = _recorder(args, env)
-        display = open_display(mode, env, device, camera=args.camera, video=args.video)
-        for control, effect in device.bindings():
-            print(f"  {control:<28} {effect}")
-        session = Session(env, device, max_fr=args.max_fr, recorder=recorder, display=display)
-        results = session.run(args.episodes, args.seed)
-    finally:
-        if display is not None:
-            display.close()
-        device.close()
-        if recorder is not None:
-            recorder.close()
-            print(f"{recorder.kept} episodes written to {recorder.path}")
-    if results:
-        rate = sum(r.success for r in results) / len(results)
-        print(f"{len(results)} episodes, success rate {rate:.0%}")
-    return 0
 
 
-def _recorder(args: argparse.Namespace, env: TeleopEnv) -> HDF5Recorder | None:
+def _policy(args: argparse.Namespace) -> Device:
+    """The policy --policy names, as a device."""
+    from mjteleop.devices.policy import make_policy
+
+    return make_policy(args.policy, task=args.task, seed=args.seed)
+
+
+def _recorder(args: argparse.Namespace, env: TeleopEnv, device: Device) -> HDF5Recorder | None:
     """The demonstration recorder the --out flags ask for."""
     if args.out is None:
         if args.cameras or args.keep_failed or args.overwrite:
@@ -104,8 +134,11 @@ def _recorder(args: argparse.Namespace, env: TeleopEnv) -> HDF5Recorder | None:
     from mjteleop.data.recorder import HDF5Recorder
 
     cameras = parse_cameras(args.cameras) if args.cameras else ()
+    from mjteleop.devices.takeover import Takeover
+
     return HDF5Recorder(args.out, env, device=args.device, keep_failed=args.keep_failed, overwrite=args.overwrite,
-                        cameras=cameras, image_size=args.image_size)
+                        cameras=cameras, image_size=args.image_size, policy=args.policy,
+                        takeover=device if isinstance(device, Takeover) else None)
 
 
 def _positive_int(text: str) -> int:
@@ -136,15 +169,23 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p = commands.add_parser(task, help=f"teleoperate robosuite's {task.capitalize()} task", epilog=EXAMPLES,
                             formatter_class=argparse.RawDescriptionHelpFormatter)
     p.set_defaults(func=_task_command, task=task)
-    p.add_argument("--device", default="keyboard", choices=DEVICES, help="input device (default: keyboard)")
+    p.add_argument("--device", default="keyboard", choices=(*DEVICES, "none"),
+                   help="input device (default: keyboard); none: only the --policy drives (evaluation)")
+    p.add_argument("--policy", default=None, metavar="MODULE:CALLABLE",
+                   help="a policy drives (a callable from the observation dict to a 7-vector; scripted; or robomimic:PATH.pth) "
+                        "and the device takes over on any input")
+    p.add_argument("--takeover-grace", type=int, default=10, metavar="STEPS",
+                   help="quiet steps after a takeover before the policy drives again (default 10 = 0.5 s)")
     p.add_argument("--render", default=None, choices=("native", "offscreen", "none"),
                    help="viewer window, offscreen video, or nothing (default: native; offscreen with --video)")
     p.add_argument("--camera", default=None, metavar="NAME",
                    help="camera to view from, e.g. agentview (default: free camera; offscreen: frontview)")
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="write the offscreen rendering to this video")
-    p.add_argument("--episodes", type=int, default=None, help="episodes to run (default: until quit)")
+    p.add_argument("--episodes", type=int, default=None,
+                   help=f"episodes to run (default: until quit; {EVALUATION_EPISODES} with --device none)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode k uses seed + k")
-    p.add_argument("--max-fr", type=float, default=20.0, help="control steps per second (default 20 = real time; 0 = as fast as possible)")
+    p.add_argument("--max-fr", type=float, default=None,
+                   help="control steps per second (default 20 = real time; 0 = as fast as possible, the default of --device none without a window)")
     p.add_argument("--pos-sensitivity", type=float, default=1.0, help="scale of translation input")
     p.add_argument("--rot-sensitivity", type=float, default=1.0, help="scale of rotation input")
     p.add_argument("--mapping", default=None, help="gamepad or keyboard mapping file (TOML or JSON)")

@@ -10,7 +10,7 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5py
 import mujoco
@@ -37,6 +37,9 @@ from mjteleop.env import TeleopEnv
 from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
 from mjteleop.session import EpisodeResult
 from mjteleop.tasks import TASKS
+
+if TYPE_CHECKING:
+    from mjteleop.devices.takeover import Takeover
 
 HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # delivered only after an append completes
 
@@ -99,6 +102,7 @@ class _EpisodeBuffer:
         self.actions = np.zeros((n, ACTION_DIM))
         self.rewards = np.zeros(n)
         self.success = np.zeros(n, dtype=bool)
+        self.interventions = np.zeros(n, dtype=bool)  # the person drove this step instead of the policy
         self.obs = {key: np.zeros((n, *value.shape)) for key, value in env.obs.items()}
         self.next_obs = {key: np.zeros((n, *value.shape)) for key, value in env.obs.items()}
         self.camera = CameraRenderer(model, cameras, image_size, image_size) if cameras else None
@@ -115,8 +119,9 @@ class _EpisodeBuffer:
         self.steps = 0
         self._render(env, 0)
 
-    def record(self, env: TeleopEnv, action: np.ndarray) -> None:
+    def record(self, env: TeleopEnv, action: np.ndarray, intervening: bool = False) -> None:
         i, data = self.steps, env.data
+        self.interventions[i] = intervening
         state = self.states[i]
         state[0] = data.time
         state[1 : 1 + self.nq] = data.qpos
@@ -143,8 +148,9 @@ class _EpisodeBuffer:
             mujoco.mj_forward(env.model, env.data)
             self.camera.render(env.data, [frames[row] for frames in self.frames.values()])
 
-    def arrays(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
-        """The datasets, observations and next observations of the finished episode."""
+    def arrays(self, interventions: bool = False) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The datasets, observations and next observations of the finished episode (with
+        ``interventions`` for a policy's episode)."""
         t = self.steps
         dones = self.success[:t].astype(np.int64)
         dones[-1] = 1  # robomimic's done: the next state succeeds, or the trajectory ends
@@ -155,6 +161,8 @@ class _EpisodeBuffer:
             "rewards": self.rewards[:t],
             "dones": dones,
         }
+        if interventions:
+            arrays["interventions"] = self.interventions[:t]
         obs = {key: value[:t] for key, value in self.obs.items()}
         next_obs = {key: value[:t] for key, value in self.next_obs.items()}
         for key, frames in self.frames.items():
@@ -203,9 +211,13 @@ class HDF5Recorder:
         overwrite: bool = False,
         cameras: Sequence[str] = (),
         image_size: int = 84,
+        policy: str | None = None,
+        takeover: Takeover | None = None,
     ) -> None:
         self.path = Path(path)
         self.device = device
+        self.policy = policy  # a policy's episodes gain the attr "policy" and the dataset "interventions"
+        self.takeover = takeover  # says whether the person drives this step
         self.keep_failed = keep_failed
         self.header = make_header(env, cameras, image_size)
         self._buffer = _EpisodeBuffer(env, cameras, image_size)
@@ -266,7 +278,7 @@ class HDF5Recorder:
 
     def record(self, action: np.ndarray) -> None:
         """The state and observation before ``action``, and the action."""
-        self._buffer.record(self._env, action)
+        self._buffer.record(self._env, action, self.takeover is not None and self.takeover.intervening)
 
     def observe(self) -> None:
         """The observation, reward and success after the step."""
@@ -290,13 +302,15 @@ class HDF5Recorder:
         }
         if self._seed is not None:
             attrs["seed"] = self._seed
+        if self.policy is not None:
+            attrs["policy"] = self.policy
         self._append(demo_name(self.next_index), attrs)
         self.next_index += 1
         self.kept += 1
         return True
 
     def _append(self, name: str, attrs: dict[str, Any]) -> None:
-        arrays, obs, next_obs = self._buffer.arrays()
+        arrays, obs, next_obs = self._buffer.arrays(interventions=self.policy is not None)
 
         def edit(f: h5py.File) -> None:
             write_demo(f, name, arrays, obs, next_obs, attrs)

@@ -49,6 +49,16 @@ class Device(abc.ABC):
         return True
 
     @property
+    def has_takeover_button(self) -> bool:
+        """Whether a ``takeover`` button is bound: then only holding it hands control over from a policy."""
+        return False
+
+    @property
+    def takeover_held(self) -> bool:
+        """Whether a held takeover button asks to drive instead of a policy (devices with one override)."""
+        return False
+
+    @property
     def status(self) -> str:
         """One short line for the status overlay."""
         return self.name if self.connected else f"{self.name}: waiting for device"

@@ -228,6 +228,16 @@ class Gamepad(Device):
         return self._pad is not None
 
     @property
+    def has_takeover_button(self) -> bool:
+        return bool(self.mapping.bindings.buttons["takeover"])
+
+    @property
+    def takeover_held(self) -> bool:
+        """Whether the mapping's ``takeover`` button was down at the last read."""
+        button = self.mapping.bindings.buttons["takeover"]
+        return bool(button) and self._pad is not None and self._inputs[_INPUT_INDEX[button]] > 0.0
+
+    @property
     def status(self) -> str:
         """``xbox: <pad name>`` or a waiting notice while unplugged."""
         if self._pad is None:
@@ -242,7 +252,7 @@ class Gamepad(Device):
             effect, opposite = _EFFECTS[component]
             rows.append((f"{positive} / {negative}", f"{effect} / {opposite}"))
         effects = {"gripper": "toggle gripper", "reset": "reset episode", "pause": "pause",
-                   "quit": "quit", "switch_arm": "switch arm"}
+                   "quit": "quit", "switch_arm": "switch arm", "takeover": "hold: take over from the policy"}
         for action in ACTIONS:
             button = self.mapping.bindings.buttons[action]
             if button:
@@ -274,7 +284,7 @@ class Gamepad(Device):
         action = self._actions.get(button)
         if action == "gripper":
             self.command.gripper = -self.command.gripper
-        elif action is not None:
+        elif action in _ACTION_EVENTS:
             self.command.events |= _ACTION_EVENTS[action]
 
     def _sample(self, pad: controller.Controller) -> None:

@@ -56,7 +56,7 @@ SDL_BUTTONS: dict[str, int] = {
     "dpright": 14,
 }
 TWIST = ("x", "y", "z", "roll", "pitch", "yaw")
-ACTIONS = ("gripper", "reset", "pause", "quit", "switch_arm")
+ACTIONS = ("gripper", "reset", "pause", "quit", "switch_arm", "takeover")  # takeover: held, see devices.takeover
 NINTENDO_TYPES = frozenset({"switchpro", "joyconleft", "joyconright", "joyconpair"})
 
 
@@ -137,7 +137,7 @@ _XBOX_AXES = {
     "pitch": AxisBinding("righty", invert=True),  # stick forward tips the tool forward/down
     "yaw": AxisBinding("rightx", invert=True),  # stick right turns clockwise seen from above
 }
-_XBOX_BUTTONS = {"gripper": "x", "reset": "y", "pause": "start", "quit": "back", "switch_arm": ""}
+_XBOX_BUTTONS = {"gripper": "x", "reset": "y", "pause": "start", "quit": "back", "switch_arm": "", "takeover": ""}
 
 
 def read_mapping_file(path: str | Path) -> dict[str, Any]:

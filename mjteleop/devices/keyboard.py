@@ -57,7 +57,7 @@ DEFAULT_BINDINGS = Bindings(
         "pitch": AxisBinding("shift+delete", negative="shift+page_down"),
         "yaw": AxisBinding("shift+home", negative="shift+end"),
     },
-    buttons={"gripper": "enter", "reset": "9", "pause": "8", "quit": "f12", "switch_arm": "7"},
+    buttons={"gripper": "enter", "reset": "9", "pause": "8", "quit": "f12", "switch_arm": "7", "takeover": ""},
 )
 
 
@@ -136,6 +136,19 @@ class Keyboard(Device):
         self._set_twist(self._linear, self._angular)
         return command
 
+    @property
+    def has_takeover_button(self) -> bool:
+        return bool(self.key_bindings.buttons["takeover"])
+
+    @property
+    def takeover_held(self) -> bool:
+        """Whether the mapping's ``takeover`` key is down now."""
+        key = self.key_bindings.buttons["takeover"]
+        if not key:
+            return False
+        with self._lock:
+            return _split(key)[0] in self._held
+
     def reset(self) -> None:
         """New episode: gripper open; presses from the last episode are dropped."""
         with self._lock:
@@ -168,7 +181,7 @@ class Keyboard(Device):
             effect, opposite = effects[component]
             rows.append((f"{positive} / {negative}", f"{effect} / {opposite}"))
         labels = {"gripper": "toggle gripper", "reset": "reset episode", "pause": "pause",
-                  "quit": "quit", "switch_arm": "switch arm"}
+                  "quit": "quit", "switch_arm": "switch arm", "takeover": "hold: take over from the policy"}
         for action in ACTIONS:
             key = self.key_bindings.buttons[action]
             if key:
@@ -186,7 +199,7 @@ class Keyboard(Device):
             action = self._actions.get(name)
             if action == "gripper":
                 self._toggles += 1
-            elif action is not None:
+            elif action in _ACTION_EVENTS:
                 self._events |= _ACTION_EVENTS[action]
 
     def _on_release(self, key: Any) -> None:

@@ -165,3 +165,24 @@ def _sha256(path: Path) -> str:
 # -- the pinned clients and files the tests use -------------------------------------------------
 GYM_HIL = PinnedFile("gym-hil", "0.1.14", "9a2799d47a4561e0b0bb8d37fb3d84934657240be328d13991ea06758726533d")
 GENESIS_WORLD = PinnedFile("genesis-world", "1.4.5", "7ce8fcc8b0af9a87907e550b5f373b27af3f6ca622e843ce12dc51e8a93a03fd")
+# robomimic 0.3.0 next to mjteleop's own dependencies (mujoco 4, mink): trains a BC checkpoint on our
+# files and runs it through `mjteleop ... --policy robomimic:PATH.pth`, the checkout on PYTHONPATH.
+# torchvision and egl_probe are imported at module level by robomimic and never used for low-dim BC.
+ROBOMIMIC = SideEnv(
+    "robomimic-mjteleop",
+    (
+        ("torch==2.13.0",),
+        ("mujoco==4.0.1", "mink==1.3.0", "daqp==0.11.0", "qpsolvers==4.13.0", "pygame==2.6.1", "numpy==2.4.6",
+         "h5py==3.16.0", "robot_descriptions==3.3.0", "loop-rate-limiters==1.2.0", "tqdm==4.70.1", "pynput==1.8.2"),
+        ("--no-deps", "robomimic==0.3.0"),
+        ("psutil==7.2.2", "termcolor==3.4.0", "tensorboard==2.22.0", "tensorboardX==2.6.5", "imageio==2.38.2",
+         "matplotlib==3.11.2"),
+    ),
+    {
+        "egl_probe": "def get_available_devices():\n    return []\n",
+        "torchvision": "",
+        "torchvision.models": "",
+        "torchvision.transforms": "def Lambda(fn):\n    return fn\n\n\ndef Compose(fns):\n    return fns\n",
+        "torchvision.transforms.functional": "",
+    },
+)

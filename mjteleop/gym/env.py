@@ -96,7 +96,8 @@ class TeleopGymEnv(gymnasium.Env):
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """One 20 Hz control step of the twist + gripper ``action`` (clipped to [-1, 1])."""
-        np.clip(action, -1.0, 1.0, out=self._action)
+        np.minimum(action, 1.0, out=self._action)  # a clip to [-1, 1]; np.clip costs 5x more per call
+        np.maximum(self._action, -1.0, out=self._action)
         env = self.teleop
         env.step(self._action)
         success = env.success()

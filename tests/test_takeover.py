@@ -15,6 +15,7 @@ from mjteleop.data.recorder import HDF5Recorder
 from mjteleop.devices.gamepad import Gamepad
 from mjteleop.devices.policy import PolicyDevice
 from mjteleop.devices.takeover import GRACE_STEPS, Takeover
+from mjteleop.display.overlay import status_columns
 from mjteleop.env import TeleopEnv
 from mjteleop.session import LoopStatus, Session
 
@@ -42,7 +43,8 @@ class RescuingPerson:
         obs = self.env.obs
         error = obs["cube_pos"][:2] - obs["robot0_eef_pos"][:2]
         self.farthest = max(self.farthest, float(np.linalg.norm(error)))
-        self.statuses[status.step] = self.device.status
+        labels, values = status_columns(status, self.device, "Lift", 1000)  # the viewer's overlay text
+        self.statuses[status.step] = dict(zip(labels.splitlines(), values.splitlines()))["device"]
         if TAKE_OVER_AT <= status.step < TAKE_OVER_AT + HUMAN_STEPS:
             push = error / max(np.linalg.norm(error), 1e-9) * float(np.clip(np.linalg.norm(error) * 8, 0.4, 1.0))
             self.pad.set_axis("lefty", _stick(-push[0]))  # stick up (negative) = +x
@@ -87,9 +89,11 @@ def test_a_virtual_pad_takes_over_a_drifting_policy_for_40_steps_and_the_episode
     assert person.farthest > 0.15  # the policy really drifted away (it went 1 cm a step to the left)
     assert result.success and result.ended_by == "success"
     assert policy.expert_steps > 0  # the policy finished the task after the person brought the gripper back
-    assert person.statuses[5].startswith("policy policies:drifting drives (xbox: Xbox 360 Controller standing by)")
-    assert person.statuses[30].startswith("xbox: Xbox 360 Controller drives (took over from policies:drifting)")
-    assert person.statuses[result.steps - 1].startswith("policy ")
+    assert person.statuses[5] == "policy policies:drifting drives (xbox: Xbox 360 Controller standing by) (connected)"
+    assert person.statuses[30] == "xbox: Xbox 360 Controller drives (took over from policies:drifting) (connected)"
+    last_human = TAKE_OVER_AT + HUMAN_STEPS + GRACE_STEPS - 1  # the overlay after step s shows who drove action s - 1
+    assert person.statuses[last_human + 1].startswith("xbox: Xbox 360 Controller drives")
+    assert person.statuses[last_human + 2].startswith("policy policies:drifting drives")
 
 
 def test_a_held_takeover_button_is_the_only_way_to_take_over_when_the_mapping_binds_one(pad, tmp_path):
@@ -165,3 +169,24 @@ def test_a_policy_returning_six_values_stops_with_one_line_and_keeps_the_recorde
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "returned 6 values" in err and "expected 7 finite numbers" in err
     assert fingerprint(path) == before
+
+
+def test_a_gripper_toggle_alone_takes_over_and_flips_what_the_policy_had_the_gripper_do(pad):
+    closing = PolicyDevice(lambda obs: np.r_[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], "closer")  # holds the gripper closed
+    device = Takeover(closing, Gamepad(), grace_steps=3)
+    env = TeleopEnv("lift")
+    obs = env.reset(0)
+    device.reset()
+    grippers, drivers = [], []
+    try:
+        for step in range(10):
+            if step == 4:
+                pad.tap("x")  # toggle: the person opens the gripper the policy keeps closed
+            command = device.read(obs)
+            grippers.append(command.gripper)
+            drivers.append(device.intervening)
+            obs = env.step(np.r_[command.twist, command.gripper])
+    finally:
+        device.close()
+    assert drivers == [False] * 4 + [True] * 4 + [False] * 2  # the toggle step, then 3 quiet grace steps
+    assert grippers == [1.0] * 4 + [-1.0] * 4 + [1.0] * 2

@@ -29,6 +29,9 @@ EXAMPLES = """examples:
                                                         one expert episode into a video, no window needed
   mjteleop lift --device scripted --render none --episodes 10 --max-fr 0
                                                         10 headless expert episodes, fast
+  mjteleop lift --policy mymodule:act --device xbox     a policy drives, the pad takes over on any input
+  mjteleop lift --policy robomimic:model.pth --device none --episodes 50
+                                                        evaluate a robomimic checkpoint: success rate, mean length
 in the viewer: F9 shows the device's controls; closing the window ends the session.
 """
 
@@ -52,8 +55,11 @@ def _task_command(args: argparse.Namespace) -> int:
 
     if args.device == "none" and args.policy is None:
         raise UsageError("--device none runs a policy on its own: add --policy MODULE:CALLABLE (or scripted, robomimic:PATH.pth)")
-    if args.device == "mouse" and args.policy is not None:
-        raise UsageError("--policy takes over from twist devices (xbox, gamepad, keyboard, spacemouse, marker), not the mouse")
+    if args.device in ("mouse", "scripted") and args.policy is not None:
+        raise UsageError(f"--policy hands over to a person's device (xbox, gamepad, keyboard, spacemouse, marker), not {args.device}; "
+                         "--device none runs the policy alone")
+    if args.takeover_grace < 0:
+        raise UsageError(f"--takeover-grace must be 0 or more steps, not {args.takeover_grace}")
     evaluation = args.device == "none"
     mode = args.render or ("offscreen" if args.video else ("none" if evaluation else "native"))
     prepare_gl("offscreen" if args.cameras else mode)  # before MuJoCo is imported; camera observations render offscreen
@@ -133,9 +139,9 @@ def _recorder(args: argparse.Namespace, env: TeleopEnv, device: Device) -> HDF5R
     from mjteleop.data.images import parse_cameras
     from mjteleop.data.recorder import HDF5Recorder
 
-    cameras = parse_cameras(args.cameras) if args.cameras else ()
     from mjteleop.devices.takeover import Takeover
 
+    cameras = parse_cameras(args.cameras) if args.cameras else ()
     return HDF5Recorder(args.out, env, device=args.device, keep_failed=args.keep_failed, overwrite=args.overwrite,
                         cameras=cameras, image_size=args.image_size, policy=args.policy,
                         takeover=device if isinstance(device, Takeover) else None)

@@ -151,7 +151,9 @@ def test_a_policy_run_records_its_name_and_no_interventions(tmp_path, capsys):
         (["--device", "none", "--policy", "policies:nothing"], "policies has no attribute 'nothing'"),
         (["--device", "none", "--policy", "policies"], "expected MODULE:CALLABLE"),
         (["--device", "none", "--policy", "policies:COMFORT_XY"], "COMFORT_XY is not callable"),
-        (["--device", "mouse", "--policy", "scripted"], "not the mouse"),
+        (["--device", "mouse", "--policy", "scripted"], "not mouse"),
+        (["--device", "scripted", "--policy", "scripted"], "--device none runs the policy alone"),
+        (["--device", "none", "--policy", "scripted", "--takeover-grace", "-1"], "--takeover-grace must be 0 or more"),
     ],
 )
 def test_bad_policy_arguments_are_one_line_exit_2(argv, message, capsys):

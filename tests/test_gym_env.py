@@ -17,6 +17,7 @@ from data_files import record
 
 import mjteleop.gym  # noqa: F401  registers mjteleop/Lift-v0 and mjteleop/Stack-v0
 from mjteleop.data.layout import STATE_FLAGS
+from mjteleop.env import TeleopEnv
 
 CHECK_ENV = """
 import warnings, gymnasium, mjteleop.gym
@@ -82,21 +83,27 @@ def test_recorded_actions_through_gymnasium_make_reach_the_recorded_states_exact
     env.close()
 
 
-def test_a_thousand_random_steps_stay_finite_in_the_spaces():
-    env = gymnasium.make("mjteleop/Stack-v0")
+@pytest.mark.parametrize("name, task", [("Lift-v0", "lift"), ("Stack-v0", "stack")])
+def test_a_thousand_random_steps_stay_finite_and_match_teleop_env_exactly(name, task):
+    """One whole episode of random actions: no NaN, inside the spaces, and TeleopEnv with the same
+    seed and actions gives the same observations and rewards bit for bit; truncated at the horizon."""
+    env = gymnasium.make(f"mjteleop/{name}")
+    twin = TeleopEnv(task)
     env.action_space.seed(7)
     obs, _ = env.reset(seed=7)
-    episodes, truncations = 1, 0
-    for _ in range(1000):
-        obs, reward, terminated, truncated, _ = env.step(env.action_space.sample())
-        assert np.isfinite(reward)
-        assert all(np.isfinite(value).all() for value in obs.values())
+    twin.reset(7)
+    divergence, ends = 0.0, []
+    for step in range(1000):
+        action = env.action_space.sample()
+        obs, reward, terminated, truncated, _ = env.step(action)
+        twin.step(action)
+        assert np.isfinite(reward) and all(np.isfinite(value).all() for value in obs.values())
         assert env.observation_space.contains(obs)
+        divergence = max(divergence, max(np.abs(obs[key] - twin.obs[key]).max() for key in obs), abs(reward - twin.reward()))
         if terminated or truncated:
-            truncations += int(truncated)
-            obs, _ = env.reset()
-            episodes += 1
-    assert episodes == 2 and truncations == 1  # 1000 random steps: exactly one horizon, no success
+            ends.append((step, terminated, truncated))
+    assert divergence == 0.0
+    assert ends == [(999, False, True)]  # random actions never succeed; the horizon ends the episode
     env.close()
 
 

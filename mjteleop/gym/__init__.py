@@ -7,8 +7,8 @@ either import it first or name it in the id::
     import gymnasium
     env = gymnasium.make("mjteleop.gym:mjteleop/Lift-v0")   # imports this module, then makes the env
 
-The package also declares it in the ``gymnasium.envs`` entry-point group (``register_envs``),
-which plugin loaders call with the namespace set to ``mjteleop``.
+The package also declares ``register_envs`` in the ``gymnasium.envs`` entry-point group, the
+plugin group Gymnasium 0.26-0.29 called at its own import (1.0 removed that loader).
 """
 
 from __future__ import annotations

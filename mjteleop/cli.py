@@ -228,6 +228,20 @@ def _export_images_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_lerobot_command(args: argparse.Namespace) -> int:
+    from mjteleop.display import prepare_gl
+
+    prepare_gl("offscreen")
+    from mjteleop.data.export_lerobot import export_lerobot
+    from mjteleop.data.images import parse_cameras
+
+    cameras = None if args.cameras is None else parse_cameras(args.cameras)
+    episodes, frames = export_lerobot(args.file, args.out_dir, repo_id=args.repo_id, cameras=cameras, size=args.image_size,
+                                      video=args.video, workers=args.workers)
+    print(f"wrote {episodes} episodes ({frames} frames) of {args.file} as a LeRobotDataset to {args.out_dir}")
+    return 0
+
+
 def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p = commands.add_parser("replay", help="replay recorded demonstrations from their states or actions")
     p.set_defaults(func=_replay_command)
@@ -248,6 +262,18 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--cameras", required=True, metavar="CAM,...", help="cameras to render, e.g. agentview,robot0_eye_in_hand")
     p.add_argument("--image-size", type=_positive_int, default=84, metavar="PX", help="image height and width (default 84)")
     p.add_argument("--workers", type=_positive_int, default=1, metavar="N", help="worker processes (default 1)")
+    p = commands.add_parser("export-lerobot", help="write a recorded file as a LeRobotDataset v3.0 (needs the lerobot extra)")
+    p.set_defaults(func=_export_lerobot_command)
+    p.add_argument("file", metavar="FILE.hdf5")
+    p.add_argument("out_dir", metavar="OUT_DIR", help="a new folder for the dataset")
+    p.add_argument("--repo-id", default=None, metavar="NAME", help="the dataset's repo_id (default: mjteleop/<file name>)")
+    p.add_argument("--cameras", default=None, metavar="CAM,...",
+                   help="camera streams, rendered from the states where the file has no images (default: the file's images)")
+    p.add_argument("--image-size", type=_positive_int, default=None, metavar="PX",
+                   help="image height and width (default: the file's images, else 84)")
+    p.add_argument("--video", action=argparse.BooleanOptionalAction, default=True,
+                   help="store camera streams as mp4 video (default) or as PNG images")
+    p.add_argument("--workers", type=_positive_int, default=1, metavar="N", help="rendering worker processes (default 1)")
 
 
 def _show_warning(message: Warning | str, category: type[Warning], *_: object) -> None:

@@ -165,3 +165,27 @@ def _sha256(path: Path) -> str:
 # -- the pinned clients and files the tests use -------------------------------------------------
 GYM_HIL = PinnedFile("gym-hil", "0.1.14", "9a2799d47a4561e0b0bb8d37fb3d84934657240be328d13991ea06758726533d")
 GENESIS_WORLD = PinnedFile("genesis-world", "1.4.5", "7ce8fcc8b0af9a87907e550b5f373b27af3f6ca622e843ce12dc51e8a93a03fd")
+
+
+def project_dependencies() -> tuple[str, ...]:
+    """mjteleop's own requirements, from pyproject.toml: side environments that run the checkout via PYTHONPATH."""
+    import tomllib
+
+    with open(Path(__file__).resolve().parent.parent / "pyproject.toml", "rb") as handle:
+        return tuple(tomllib.load(handle)["project"]["dependencies"])
+
+
+# LeRobot 0.4.4 (the newest on PyPI) asks for torch < 2.11 and pulls CUDA wheels: it goes in with --no-deps beside
+# the local CPU torch, with what its dataset module imports. torchvision's PyPI wheel is CUDA-linked, so its compiled
+# ops never load here; the stub replaces only the module that registers fake kernels for them. numpy < 2.4: LeRobot
+# 0.4.4 turns its (1,)-shaped features into scalars with float(array), which numpy 2.4 refuses.
+LEROBOT = SideEnv(
+    "lerobot",
+    (
+        ("torch==2.13.0",),
+        ("--no-deps", "lerobot==0.4.4", "torchvision==0.28.0", "accelerate==1.16.0"),
+        ("datasets>=4,<5", "huggingface-hub>=0.34.2,<0.36", "av>=15,<16", "pillow", "psutil", "pyyaml", "safetensors",
+         "numpy<2.4", *project_dependencies()),
+    ),
+    stubs={"torchvision._meta_registrations": '"""Stub: the CUDA build of torchvision has no loadable operators here."""\n'},
+)

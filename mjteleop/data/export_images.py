@@ -11,8 +11,8 @@ from __future__ import annotations
 import json
 import multiprocessing
 import sys
-from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,7 +37,7 @@ from mjteleop.sim.scene import Scene
 
 
 @dataclass
-class _Job:
+class RenderJob:
     """Everything a worker needs to render one demo (workers never open the file)."""
 
     where: str
@@ -51,7 +51,7 @@ class _Job:
     size: int
 
 
-def _render(job: _Job) -> dict[str, np.ndarray]:
+def render_frames(job: RenderJob) -> dict[str, np.ndarray]:
     """Frames (T + 1, H, W, 3) per camera: frame i before actions[i], frame T after the last."""
     env = rebuild_env(job.settings, Scene.from_xml(job.model_file), job.where)
     env.reset_to(job.task_params)
@@ -72,7 +72,44 @@ def _render(job: _Job) -> dict[str, np.ndarray]:
     return frames
 
 
-def _jobs(path: Path, cameras: tuple[str, ...], size: int) -> tuple[list[_Job], list[str], dict[str, Any]]:
+def render_jobs(f: h5py.File, names: Sequence[str], cameras: tuple[str, ...], size: int) -> list[RenderJob]:
+    """Check that every demo of ``names`` can be re-rendered and prepare one job per demo."""
+    path = f.filename
+    jobs = []
+    for name in names:
+        demo = read_demo(f, name)
+        where = f"{path}: {DATA}/{name}"
+        settings = controller_settings(f, demo)
+        if demo.physics_state is None:
+            raise DataError(f"{where} has no physics_state to replay")
+        try:
+            check_cameras(demo.scene.model, cameras, size, size)
+        except CameraError as exc:
+            raise DataError(f"{where}: {exc}") from exc
+        rebuild_env(settings, demo.scene, where)  # fails here, not halfway through the export
+        jobs.append(RenderJob(where, demo.model_file, settings, demo.task_params or {}, demo.physics_state,
+                              demo.state_flags, demo.actions, cameras, size))
+    return jobs
+
+
+def rendered(jobs: Sequence[RenderJob], workers: int) -> Iterator[dict[str, np.ndarray]]:
+    """The frames of each job, in the jobs' order, rendered by ``workers`` fresh processes."""
+    if workers < 1:
+        raise DataError(f"--workers must be at least 1, not {workers}")
+    if not jobs:
+        return
+    context = multiprocessing.get_context("spawn")  # fresh workers: no inherited OpenGL or HDF5 state
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+        futures = [pool.submit(render_frames, job) for job in jobs]
+        try:
+            for future in futures:
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+
+def _prepare(path: Path, cameras: tuple[str, ...], size: int) -> tuple[list[RenderJob], list[str], dict[str, Any]]:
     """Check the whole file and prepare one job per demo; returns (jobs, names, new env_args)."""
     with open_file(path) as f:
         names = demo_names(f)
@@ -88,20 +125,7 @@ def _jobs(path: Path, cameras: tuple[str, ...], size: int) -> tuple[list[_Job], 
                 f"export at --image-size {kwargs.get('camera_heights')} or include those cameras"
             )
         kwargs.update(camera_kwargs([*kept, *cameras], size))
-        jobs = []
-        for name in names:
-            demo = read_demo(f, name)
-            where = f"{path}: {DATA}/{name}"
-            settings = controller_settings(f, demo)
-            if demo.physics_state is None:
-                raise DataError(f"{where} has no physics_state to replay")
-            try:
-                check_cameras(demo.scene.model, cameras, size, size)
-            except CameraError as exc:
-                raise DataError(f"{where}: {exc}") from exc
-            rebuild_env(settings, demo.scene, where)  # fails here, not halfway through the export
-            jobs.append(_Job(where, demo.model_file, settings, demo.task_params or {}, demo.physics_state,
-                             demo.state_flags, demo.actions, cameras, size))
+        jobs = render_jobs(f, names, cameras, size)
     return jobs, names, env_args
 
 
@@ -124,17 +148,9 @@ def export_images(path: str | Path, cameras: Sequence[str], size: int, workers: 
     path = Path(path)
     if workers < 1:
         raise DataError(f"--workers must be at least 1, not {workers}")
-    jobs, names, env_args = _jobs(path, tuple(cameras), size)
-    context = multiprocessing.get_context("spawn")  # fresh workers: no inherited OpenGL or HDF5 state
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
-        futures = {pool.submit(_render, job): name for job, name in zip(jobs, names, strict=True)}
-        try:
-            with tqdm(total=len(jobs), desc="export-images", unit="demo", file=sys.stderr, disable=not progress) as bar:
-                for future in as_completed(futures):
-                    _write(path, futures[future], future.result(), env_args)
-                    bar.update()
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
+    jobs, names, env_args = _prepare(path, tuple(cameras), size)
+    with tqdm(total=len(jobs), desc="export-images", unit="demo", file=sys.stderr, disable=not progress) as bar:
+        for name, frames in zip(names, rendered(jobs, workers), strict=True):
+            _write(path, name, frames, env_args)
+            bar.update()
     return len(jobs)

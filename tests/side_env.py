@@ -176,15 +176,17 @@ def project_dependencies() -> tuple[str, ...]:
 
 
 # LeRobot 0.4.4 (the newest on PyPI) asks for torch < 2.11 and pulls CUDA wheels: it goes in with --no-deps beside
-# the local CPU torch, with what its dataset module imports. torchvision's PyPI wheel is CUDA-linked, so its compiled
-# ops never load here; the stub replaces only the module that registers fake kernels for them. numpy < 2.4: LeRobot
-# 0.4.4 turns its (1,)-shaped features into scalars with float(array), which numpy 2.4 refuses.
+# the local CPU torch, with what its dataset module imports. torchvision 0.25 is the newest inside LeRobot's pin and
+# still has torchvision.io.VideoReader, which LeRobot's "pyav" decoder calls (0.28 has none; torchcodec needs a
+# torch of its own build and FFmpeg from the system). Its PyPI wheel is CUDA-linked, so its compiled ops never load here; the
+# stub replaces only the module that registers fake kernels for them. numpy < 2.4: LeRobot 0.4.4 turns its
+# (1,)-shaped features into scalars with float(array), which numpy 2.4 refuses.
 LEROBOT = SideEnv(
     "lerobot",
     (
         ("torch==2.13.0",),
-        ("--no-deps", "lerobot==0.4.4", "torchvision==0.28.0", "accelerate==1.16.0"),
-        ("datasets>=4,<5", "huggingface-hub>=0.34.2,<0.36", "av>=15,<16", "pillow", "psutil", "pyyaml", "safetensors",
+        ("--no-deps", "lerobot==0.4.4", "torchvision==0.25.0", "accelerate==1.16.0"),
+        ("datasets>=4,<5", "huggingface-hub>=0.34.2,<0.36", "av>=15,<16", "pillow", "pyyaml", "safetensors",
          "numpy<2.4", *project_dependencies()),
     ),
     stubs={"torchvision._meta_registrations": '"""Stub: the CUDA build of torchvision has no loadable operators here."""\n'},

@@ -76,7 +76,11 @@ def test_export_round_trips_through_lerobot(lift, reference, tmp_path):
         np.testing.assert_array_equal(got["timestamp"], (frame_index / 20).astype(np.float32))
 
         expected = np.stack([ref["data"][n]["obs"][f"{CAMERA}_image"][i] for n in names for i in (0, -1)]).astype(float)
-    decoded = got["first_last"].astype(float)
+    ends = np.cumsum([0, *lengths])
+    np.testing.assert_array_equal(got["first_last_index"], np.ravel([(a, b - 1) for a, b in zip(ends[:-1], ends[1:])]))
+    np.testing.assert_array_equal(got["first_last_action"], actions[got["first_last_index"]].astype(np.float32))
+    assert got["first_last_task"].tolist() == ["lift the cube"] * 6
+    decoded = got["first_last"].astype(float)  # decoded by LeRobot's own video decoder
     errors = np.abs(decoded - expected).mean(axis=(1, 2, 3))
     assert errors.max() < 8, errors  # of 255, after AV1 compression
     swapped = np.abs(decoded[0::2] - expected[1::2]).mean(axis=(1, 2, 3))  # first frame against the last

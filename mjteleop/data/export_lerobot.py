@@ -10,9 +10,9 @@ from the recorded physics states exactly as ``export-images`` does.
 
 from __future__ import annotations
 
-import logging
 import os
 import sys
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,13 +54,17 @@ def _lerobot_dataset() -> Any:
     """LeRobot's LeRobotDataset class (imported only for this export: it brings torch)."""
     os.environ.setdefault("SVT_LOG", "1")  # the AV1 encoder's configuration banner: errors only
     try:
-        import datasets
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset
+        with warnings.catch_warnings():  # torchvision without its compiled image extension: LeRobot never needs it
+            warnings.filterwarnings("ignore", message="Failed to load image Python extension")
+            import av
+            import datasets
+            from lerobot.datasets.lerobot_dataset import LeRobotDataset
     except ImportError as exc:
         raise LeRobotMissingError(
             f"export-lerobot needs LeRobot ({exc.msg}): pip install 'mjteleop[lerobot]' (CPU-only setup: see README)"
         ) from None
     datasets.disable_progress_bars()  # one bar, over episodes
+    av.logging.set_level(av.logging.ERROR)  # FFmpeg's notes on each mp4 it finishes
     return LeRobotDataset
 
 
@@ -68,12 +72,11 @@ def _lerobot_dataset() -> Any:
 class _Episode:
     """One demo's frames as LeRobot features."""
 
-    name: str
     state: np.ndarray  # (T, D) float64
     actions: np.ndarray  # (T, 7) float64
     rewards: np.ndarray  # (T,)
     dones: np.ndarray  # (T,)
-    images: dict[str, np.ndarray]  # camera -> (T, H, W, 3) uint8, those recorded in the file
+    images: dict[str, np.ndarray]  # camera -> (T, H, W, 3) uint8
 
 
 def _names(key: str, size: int, object_parts: Sequence[tuple[str, int]]) -> list[str]:
@@ -100,8 +103,14 @@ def _object_parts(group: Any, task: str) -> list[tuple[str, int]]:
     return [(key, int(np.prod(obs[key].shape[1:]))) for key in keys if key in obs]
 
 
-def _read_episode(group: Any, name: str, layout: list[tuple[str, int]], cameras: Sequence[str], size: int) -> _Episode:
-    """The demo's arrays in LeRobot's shapes; images only of the cameras recorded at ``size``."""
+def _has_images(group: Any, cameras: Sequence[str], size: int) -> bool:
+    """Whether the demo holds images of every camera at ``size`` (else they are rendered)."""
+    obs = group["obs"]
+    return all(image_key(c) in obs and obs[image_key(c)].shape[1:] == (size, size, 3) for c in cameras)
+
+
+def _read_episode(group: Any, layout: list[tuple[str, int]], cameras: Sequence[str]) -> _Episode:
+    """The demo's arrays in LeRobot's shapes, with its recorded images of ``cameras`` when asked for."""
     obs = group["obs"]
     steps = group["actions"].shape[0]
     state = np.concatenate([obs[key][()].reshape(steps, -1) for key, _ in layout], axis=1)
@@ -111,15 +120,11 @@ def _read_episode(group: Any, name: str, layout: list[tuple[str, int]], cameras:
     else:
         dones = np.zeros(steps, bool)
         dones[-1] = True
-    images = {}
-    for camera in cameras:
-        key = image_key(camera)
-        if key in obs and obs[key].shape[1:] == (size, size, 3):
-            images[camera] = obs[key][()]
-    return _Episode(name, state, group["actions"][()], rewards, dones, images)
+    images = {camera: obs[image_key(camera)][()] for camera in cameras}
+    return _Episode(state, group["actions"][()], rewards, dones, images)
 
 
-def recorded_cameras(path: str | Path) -> tuple[tuple[str, ...], int | None]:
+def _recorded_cameras(path: Path) -> tuple[tuple[str, ...], int | None]:
     """Cameras whose images the file's first demo holds, and their size."""
     with open_file(path) as f:
         names = demo_names(f)
@@ -129,15 +134,14 @@ def recorded_cameras(path: str | Path) -> tuple[tuple[str, ...], int | None]:
 
 
 def _episodes(path: Path, cameras: tuple[str, ...], size: int, workers: int) -> tuple[dict[str, Any], int, Iterator[_Episode]]:
-    """Check the whole file first; returns (dataset description, episode count, the episodes in order)."""
+    """Check the whole file first; returns (dataset description, episode count, the episodes in order, read lazily)."""
     with open_file(path) as f:
         names = demo_names(f)
         if not names:
             raise DataError(f"{path}: no demonstrations to export")
         first = f[DATA][names[0]]
-        where = f"{path}: {DATA}/{names[0]}"
         settings = controller_settings(f, read_demo(f, names[0]))
-        layout = _state_layout(first, where)
+        layout = _state_layout(first, f"{path}: {DATA}/{names[0]}")
         task = str(settings.get("task"))
         parts = _object_parts(first, task)
         description = {
@@ -150,18 +154,21 @@ def _episodes(path: Path, cameras: tuple[str, ...], size: int, workers: int) -> 
         for name in names[1:]:
             if _state_layout(f[DATA][name], f"{path}: {DATA}/{name}") != layout:
                 raise DataError(f"{path}: {DATA}/{name} has other observation keys than {names[0]}")
-        episodes = [_read_episode(f[DATA][name], name, layout, cameras, size) for name in names]
-        missing = [i for i, episode in enumerate(episodes) if len(episode.images) < len(cameras)]
-        jobs = render_jobs(f, [names[i] for i in missing], cameras, size)
+        to_render = [name for name in names if not _has_images(f[DATA][name], cameras, size)]
+        jobs = render_jobs(f, to_render, cameras, size)
 
     def ordered() -> Iterator[_Episode]:
         frames = rendered(jobs, workers)
-        for i, episode in enumerate(episodes):
-            if i in missing:
-                episode.images = {camera: images[:-1] for camera, images in next(frames).items()}  # frame i: before actions[i]
-            yield episode
+        with open_file(path) as f:
+            for name in names:
+                if name in to_render:
+                    episode = _read_episode(f[DATA][name], layout, ())
+                    episode.images = {camera: images[:-1] for camera, images in next(frames).items()}  # before actions[i]
+                else:
+                    episode = _read_episode(f[DATA][name], layout, cameras)
+                yield episode
 
-    return description, len(episodes), ordered()
+    return description, len(names), ordered()
 
 
 def features(description: dict[str, Any], cameras: Sequence[str], video: bool) -> dict[str, dict[str, Any]]:
@@ -197,12 +204,11 @@ def export_lerobot(
         raise DataError(f"{out_dir} already exists; LeRobot writes a dataset into a new folder")
     if workers < 1:
         raise DataError(f"--workers must be at least 1, not {workers}")
-    recorded, recorded_size = recorded_cameras(path)
+    recorded, recorded_size = _recorded_cameras(path)
     cameras = tuple(recorded if cameras is None else cameras)
     size = size or recorded_size or DEFAULT_IMAGE_SIZE
     description, count, episodes = _episodes(path, cameras, size, workers)
     LeRobotDataset = _lerobot_dataset()
-    logging.getLogger().setLevel(logging.ERROR)  # LeRobot logs its codec choices at warning level
     dataset = LeRobotDataset.create(
         repo_id or f"mjteleop/{path.stem}",
         fps=description["fps"],
@@ -216,7 +222,10 @@ def export_lerobot(
     )
     frames = 0
     try:
-        with tqdm(total=count, desc="export-lerobot", unit="episode", file=sys.stderr, disable=not progress) as bar:
+        with warnings.catch_warnings(), tqdm(total=count, desc="export-lerobot", unit="episode", file=sys.stderr,
+                                             disable=not progress) as bar:
+            # LeRobot's statistics histogram next.done as uint8, and numpy says so for every episode
+            warnings.filterwarnings("ignore", message="Converting input from bool", category=RuntimeWarning)
             for episode in episodes:
                 for i in range(len(episode.actions)):
                     frame = {

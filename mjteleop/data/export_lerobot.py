@@ -56,9 +56,10 @@ def _lerobot_dataset() -> Any:
     try:
         with warnings.catch_warnings():  # torchvision without its compiled image extension: LeRobot never needs it
             warnings.filterwarnings("ignore", message="Failed to load image Python extension")
-            import av
-            import datasets
             from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+            import av  # LeRobot's video encoder
+            import datasets  # LeRobot's table writer
     except ImportError as exc:
         raise LeRobotMissingError(
             f"export-lerobot needs LeRobot ({exc.msg}): pip install 'mjteleop[lerobot]' (CPU-only setup: see README)"

@@ -121,3 +121,25 @@ def test_unknown_camera_is_refused_before_lerobot_is_needed(lift, tmp_path):
     proc = cli("export-lerobot", str(lift), str(tmp_path / "out"), "--cameras", "nosuchcam")
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
     assert "unknown camera 'nosuchcam'" in proc.stderr
+
+
+def test_recorded_images_export_as_png_frames_equal_to_the_file(reference, tmp_path):
+    """Without --cameras the file's own images are taken; --no-video keeps them lossless (PNG)."""
+    out = tmp_path / "dataset"
+    proc = LEROBOT.run(["-m", "mjteleop", "export-lerobot", str(reference), str(out), "--repo-id", REPO_ID, "--no-video"],
+                       env=_side_env(), timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert not (out / "videos").exists()
+    loaded = tmp_path / "loaded.npz"
+    proc = LEROBOT.run([str(ROOT / "tests" / "lerobot_load.py"), REPO_ID, str(out), str(loaded), CAMERA], env=_side_env())
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    got = np.load(loaded)
+    info = json.loads(str(got["info"]))
+    assert info["features"][f"observation.images.{CAMERA}"]["dtype"] == "image"
+    assert [k for k in info["features"] if k.startswith("observation.images.")] == [f"observation.images.{CAMERA}"]
+    with h5py.File(reference, "r") as f:
+        names = sorted(f["data"], key=lambda n: int(n[5:]))
+        expected = np.stack([f["data"][n]["obs"][f"{CAMERA}_image"][i] for n in names for i in (0, -1)])
+        actions = np.concatenate([f["data"][n]["actions"][()] for n in names])
+    np.testing.assert_array_equal(got["first_last"], expected)  # bit for bit
+    np.testing.assert_array_equal(got["action"], actions)

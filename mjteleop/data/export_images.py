@@ -93,9 +93,7 @@ def render_jobs(f: h5py.File, names: Sequence[str], cameras: tuple[str, ...], si
 
 
 def rendered(jobs: Sequence[RenderJob], workers: int) -> Iterator[dict[str, np.ndarray]]:
-    """The frames of each job, in the jobs' order, rendered by ``workers`` fresh processes."""
-    if workers < 1:
-        raise DataError(f"--workers must be at least 1, not {workers}")
+    """The frames of each job, in the jobs' order, rendered by ``workers`` (>= 1) fresh processes."""
     if not jobs:
         return
     context = multiprocessing.get_context("spawn")  # fresh workers: no inherited OpenGL or HDF5 state

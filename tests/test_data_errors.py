@@ -73,21 +73,22 @@ def _model_does_not_compile(path, good):
 
 # (damage, expected words, commands that must notice it)
 CASES = [
-    (_not_hdf5, "not an HDF5 file", ("info", "replay", "export", "append")),
-    (_empty, "not an HDF5 file", ("info", "replay", "export", "append")),
-    (_truncated, "truncated HDF5 file", ("info", "replay", "export", "append")),
-    (_no_data_group, "no 'data' group", ("info", "replay", "export", "append")),
-    (_no_states, "data/demo_2 has no 'states' dataset", ("info", "replay", "export", "append")),
-    (_stray_group, "unexpected entry 'data/episode_a'", ("info", "replay", "export", "append")),
-    (_short_actions, "data/demo_1/actions has shape (", ("info", "replay", "export", "append")),
-    (_wrong_state_width, "states has width 30 but its model_file needs 1+nq+nv = 32", ("replay", "export")),
-    (_model_does_not_compile, "data/demo_1 model_file does not compile", ("replay", "export")),
+    (_not_hdf5, "not an HDF5 file", ("info", "replay", "export", "lerobot", "append")),
+    (_empty, "not an HDF5 file", ("info", "replay", "export", "lerobot", "append")),
+    (_truncated, "truncated HDF5 file", ("info", "replay", "export", "lerobot", "append")),
+    (_no_data_group, "no 'data' group", ("info", "replay", "export", "lerobot", "append")),
+    (_no_states, "data/demo_2 has no 'states' dataset", ("info", "replay", "export", "lerobot", "append")),
+    (_stray_group, "unexpected entry 'data/episode_a'", ("info", "replay", "export", "lerobot", "append")),
+    (_short_actions, "data/demo_1/actions has shape (", ("info", "replay", "export", "lerobot", "append")),
+    (_wrong_state_width, "states has width 30 but its model_file needs 1+nq+nv = 32", ("replay", "export", "lerobot")),
+    (_model_does_not_compile, "data/demo_1 model_file does not compile", ("replay", "export", "lerobot")),
 ]
 
 COMMANDS = {
     "info": lambda path: ["info", str(path)],
     "replay": lambda path: ["replay", str(path), "--render", "none"],
     "export": lambda path: ["export-images", str(path), "--cameras", "agentview"],
+    "lerobot": lambda path: ["export-lerobot", str(path), str(path.parent / "lerobot"), "--cameras", "agentview"],
     "append": lambda path: ["lift", "--device", "scripted", "--render", "none", "--episodes", "1", "--max-fr", "0",
                             "--out", str(path)],
 }

@@ -1,14 +1,16 @@
 """export-lerobot benchmark: seconds per 1,000 frames written through LeRobot, without and with one 84 px camera.
 
-Run: MUJOCO_GL=egl python benchmarks/bench_lerobot.py [--episodes N] [--workers W]. It records scripted Lift
+Run: MUJOCO_GL=egl python benchmarks/bench_lerobot.py [--episodes N] [--workers W] [--repeats R]. It records scripted Lift
 episodes here, then times ``mjteleop export-lerobot`` in the LeRobot side environment of the tests
-(tests/side_env.py, built once: LeRobot 0.4.4 on the CPU torch). Prints one table.
+(tests/side_env.py, built once: LeRobot 0.4.4 on the CPU torch). Prints one table: the best and the
+median of R runs (the machine is shared, so single runs vary by 2-3x).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -44,7 +46,7 @@ def export_seconds(source: Path, out: Path, args: tuple[str, ...], workers: int)
     return float(proc.stdout.strip().splitlines()[-1])
 
 
-def run(episodes: int, workers: int) -> None:
+def run(episodes: int, workers: int, repeats: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         low_dim, with_images = folder / "lift.hdf5", folder / "lift_images.hdf5"
@@ -56,18 +58,19 @@ def run(episodes: int, workers: int) -> None:
 
         with h5py.File(low_dim, "r") as f:
             frames = sum(f["data"][n]["actions"].shape[0] for n in f["data"])
-        print(f"{episodes} Lift episodes, {frames} frames, --workers {workers}, LeRobot 0.4.4 (libsvtav1)\n")
-        print("| export | s per 1,000 frames |")
-        print("|---|---|")
+        print(f"{episodes} Lift episodes, {frames} frames, --workers {workers}, LeRobot 0.4.4 (libsvtav1), {repeats} runs\n")
+        print("| export | s per 1,000 frames, best | median |")
+        print("|---|---|---|")
         for i, (label, args) in enumerate(CASES):
             source = with_images if "recorded" in label else low_dim
-            seconds = export_seconds(source, folder / f"out{i}", args, workers)
-            print(f"| {label} | {1000 * seconds / frames:.2f} |")
+            runs = [1000 * export_seconds(source, folder / f"out{i}_{r}", args, workers) / frames for r in range(repeats)]
+            print(f"| {label} | {min(runs):.2f} | {statistics.median(runs):.2f} |")
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=30)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    run(args.episodes, args.workers)
+    run(args.episodes, args.workers, args.repeats)

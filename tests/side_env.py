@@ -162,6 +162,14 @@ def _sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+def project_dependencies() -> tuple[str, ...]:
+    """mjteleop's own requirements, from pyproject.toml: side environments that run the checkout via PYTHONPATH."""
+    import tomllib
+
+    with open(Path(__file__).resolve().parent.parent / "pyproject.toml", "rb") as handle:
+        return tuple(tomllib.load(handle)["project"]["dependencies"])
+
+
 # -- the pinned clients and files the tests use -------------------------------------------------
 GYM_HIL = PinnedFile("gym-hil", "0.1.14", "9a2799d47a4561e0b0bb8d37fb3d84934657240be328d13991ea06758726533d")
 GENESIS_WORLD = PinnedFile("genesis-world", "1.4.5", "7ce8fcc8b0af9a87907e550b5f373b27af3f6ca622e843ce12dc51e8a93a03fd")
@@ -172,8 +180,7 @@ ROBOMIMIC = SideEnv(
     "robomimic-mjteleop",
     (
         ("torch==2.13.0",),
-        ("mujoco==4.0.1", "mink==1.3.0", "daqp==0.11.0", "qpsolvers==4.13.0", "pygame==2.6.1", "numpy==2.4.6",
-         "h5py==3.16.0", "robot_descriptions==3.3.0", "loop-rate-limiters==1.2.0", "tqdm==4.70.1", "pynput==1.8.2"),
+        project_dependencies(),
         ("--no-deps", "robomimic==0.3.0"),
         ("psutil==7.2.2", "termcolor==3.4.0", "tensorboard==2.22.0", "tensorboardX==2.6.5", "imageio==2.38.2",
          "matplotlib==3.11.2"),
@@ -185,14 +192,7 @@ ROBOMIMIC = SideEnv(
         "torchvision.transforms": "def Lambda(fn):\n    return fn\n\n\ndef Compose(fns):\n    return fns\n",
         "torchvision.transforms.functional": "",
     },
-
-
-def project_dependencies() -> tuple[str, ...]:
-    """mjteleop's own requirements, from pyproject.toml: side environments that run the checkout via PYTHONPATH."""
-    import tomllib
-
-    with open(Path(__file__).resolve().parent.parent / "pyproject.toml", "rb") as handle:
-        return tuple(tomllib.load(handle)["project"]["dependencies"])
+)
 
 
 # LeRobot 0.4.4 (the newest on PyPI) asks for torch < 2.11 and pulls CUDA wheels: it goes in with --no-deps beside

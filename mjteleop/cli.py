@@ -198,8 +198,13 @@ def _replay_command(args: argparse.Namespace) -> int:
 
     mode = args.render or ("offscreen" if args.video else "native")
     prepare_gl("offscreen" if args.video else mode)  # before MuJoCo is imported
+    from mjteleop.data.check import check_file
     from mjteleop.data.replay import Replayer
 
+    problems = check_file(args.file)  # replay only what it can replay faithfully
+    if problems:
+        more = f" (and {len(problems) - 1} more: mjteleop info {args.file} --check)" if len(problems) > 1 else ""
+        raise MjteleopError(problems[0] + more)
     replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera)
     try:
         results = replayer.run(args.demo)
@@ -210,9 +215,29 @@ def _replay_command(args: argparse.Namespace) -> int:
 
 
 def _info_command(args: argparse.Namespace) -> int:
+    from mjteleop.data.check import check_file
     from mjteleop.data.info import info_table
 
+    if args.check:
+        problems = check_file(args.file)
+        for line in problems:
+            print(line, file=sys.stderr)
+        if problems:
+            return 2
+        print(f"{args.file}: no problems found")
+        return 0
     print(info_table(args.file))
+    problems = check_file(args.file)
+    if problems:
+        print(f"mjteleop: warning: {len(problems)} problems (mjteleop info {args.file} --check lists them)", file=sys.stderr)
+    return 0
+
+
+def _merge_command(args: argparse.Namespace) -> int:
+    from mjteleop.data.merge import merge
+
+    demos = merge(args.files, args.out)
+    print(f"merged {demos} demos from {len(args.files)} files into {args.out}")
     return 0
 
 
@@ -242,6 +267,12 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p = commands.add_parser("info", help="table of the demonstrations in a file")
     p.set_defaults(func=_info_command)
     p.add_argument("file", metavar="FILE.hdf5")
+    p.add_argument("--check", action="store_true",
+                   help="validate everything replay and appending need; one line per problem, exit 2 if any")
+    p = commands.add_parser("merge", help="combine demonstration files of one task and layout into a new file")
+    p.set_defaults(func=_merge_command)
+    p.add_argument("files", nargs="+", metavar="FILE.hdf5")
+    p.add_argument("--out", required=True, metavar="OUT.hdf5", help="the merged file (must not exist yet)")
     p = commands.add_parser("export-images", help="add camera observations to a recorded file by replaying it offscreen")
     p.set_defaults(func=_export_images_command)
     p.add_argument("file", metavar="FILE.hdf5")

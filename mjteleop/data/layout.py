@@ -6,11 +6,12 @@
                                  env_args, total                                 (robomimic)
     /data/demo_<k>         attrs model_file, num_samples                         (robosuite, robomimic)
                                  success, seed, task_params, device, ended_by, wall_time,
-                                 mujoco_version, mjteleop_version                (mjteleop)
+                                 mujoco_version, mjteleop_version,
+                                 model_sha256 (of model_file and task_params)    (mjteleop)
         states             (T, 1+nq+nv) float64  [time, qpos, qvel] before actions[i]
         actions            (T, 7) float64        [dx, dy, dz, drx, dry, drz, gripper]
         physics_state      (T, S) float64        mj_getState(INTEGRATION), attr flags (names)
-        rewards, dones     (T,)
+        rewards, dones     (T,)                  every dataset carries HDF5's fletcher32 checksum
         obs/<key>, next_obs/<key>   (T, ...)     robosuite's low-dim keys, <camera>_image uint8
     /mask/train, /mask/valid   demo names (bytes), every tenth demo is held out for validation
 
@@ -19,6 +20,7 @@ Reading checks the structure and raises :class:`DataError` naming the file and t
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
 import json
 import os
@@ -190,7 +192,12 @@ def read_demo(f: h5py.File, name: str) -> Demo:
     group = data[name]
     where = f"{path}: {DATA}/{name}"
     try:
-        scene = Scene.from_xml(attr_text(group.attrs["model_file"]))
+        model_file = attr_text(group.attrs["model_file"])
+        params_text = attr_text(group.attrs["task_params"]) if "task_params" in group.attrs else None
+    except (UnicodeDecodeError, OSError, TypeError) as exc:
+        raise DataError(f"{where} has a text attribute that is not valid UTF-8 (damaged)") from exc
+    try:
+        scene = Scene.from_xml(model_file)
     except SceneError as exc:
         raise DataError(f"{where} model_file does not compile: {exc}") from exc
     model = scene.model
@@ -199,7 +206,10 @@ def read_demo(f: h5py.File, name: str) -> Demo:
         actions = group["actions"][()]
         physics = group["physics_state"][()] if "physics_state" in group else None
     except OSError as exc:
-        raise DataError(f"{where}: unreadable data ({exc})") from exc
+        raise DataError(f"{where}: unreadable data ({str(exc).splitlines()[0]})") from exc
+    for key, values in (("states", states), ("actions", actions), ("physics_state", physics)):
+        if values is not None and values.dtype.kind not in "fiu":
+            raise DataError(f"{where}/{key} holds {values.dtype} values, not numbers")
     if states.shape[1] != 1 + model.nq + model.nv:
         raise DataError(
             f"{where}/states has width {states.shape[1]} but its model_file needs 1+nq+nv = {1 + model.nq + model.nv}"
@@ -211,10 +221,15 @@ def read_demo(f: h5py.File, name: str) -> Demo:
         if physics.shape[1] != size:
             raise DataError(f"{where}/physics_state has width {physics.shape[1]} but its model_file needs {size}")
     try:
-        params = json.loads(attr_text(group.attrs["task_params"])) if "task_params" in group.attrs else None
-    except json.JSONDecodeError as exc:
-        raise DataError(f"{where} task_params is not JSON ({exc.msg})") from exc
-    return Demo(name, attr_text(group.attrs["model_file"]), states, actions, physics, flags, params, scene)
+        params = json.loads(params_text) if params_text is not None else None
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise DataError(f"{where} task_params is not JSON") from exc
+    return Demo(name, model_file, states, actions, physics, flags, params, scene)
+
+
+def model_checksum(model_file: str, task_params: str) -> str:
+    """SHA-256 of a demo's model_file and task_params: a flipped byte there may still compile and parse."""
+    return hashlib.sha256(f"{model_file}\0{task_params}".encode(errors="surrogateescape")).hexdigest()
 
 
 def attr_text(value: Any) -> str:
@@ -281,13 +296,15 @@ def write_demo(
     group = f[DATA].create_group(name)
     for key, value in attrs.items():
         group.attrs[key] = value
+    if "model_file" in attrs:
+        group.attrs["model_sha256"] = model_checksum(attrs["model_file"], attrs.get("task_params", ""))
     for key, value in arrays.items():
-        group.create_dataset(key, data=value)
+        group.create_dataset(key, data=value, fletcher32=True)  # a damaged chunk fails to read instead of replaying wrong
     group["physics_state"].attrs["flags"] = list(STATE_FLAG_NAMES)
     for prefix, values in (("obs", obs), ("next_obs", next_obs)):
         sub = group.create_group(prefix)
         for key, value in values.items():
-            sub.create_dataset(key, data=value)
+            sub.create_dataset(key, data=value, fletcher32=True)
 
 
 def update_index(f: h5py.File, added: int = 0) -> None:

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import signal
+import stat
 import threading
 import time
 from collections.abc import Iterator, Sequence
@@ -17,6 +19,7 @@ import mujoco
 import numpy as np
 
 from mjteleop.data.atomic import AtomicFile
+from mjteleop.data.check import file_problems
 from mjteleop.data.images import CameraRenderer, image_key
 from mjteleop.data.layout import (
     ACTION_DIM,
@@ -39,6 +42,14 @@ from mjteleop.session import EpisodeResult
 from mjteleop.tasks import TASKS
 
 HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # delivered only after an append completes
+EPISODE_OVERHEAD = 256 * 1024  # bytes of an appended episode beyond its arrays: attributes (model_file), HDF5 metadata
+
+
+def _check_writable(path: Path) -> None:
+    """Refuse a file nobody may write (its mode) before an episode is recorded into it."""
+    mode = path.stat().st_mode
+    if not mode & 0o222 or not os.access(path, os.W_OK):
+        raise DataError(f"{path}: is read-only (mode {stat.S_IMODE(mode):o}); make it writable or choose another file")
 
 
 def camera_kwargs(cameras: Sequence[str], size: int) -> dict[str, Any]:
@@ -105,6 +116,12 @@ class _EpisodeBuffer:
         # frames[i] is the image before actions[i]; frames[i + 1] the one after it.
         self.frames = {image_key(c): np.zeros((n + 1, image_size, image_size, 3), np.uint8) for c in cameras}
         self.steps = 0
+
+    @property
+    def capacity_bytes(self) -> int:
+        """What a full-horizon episode adds to the file, at most."""
+        arrays = [self.states, self.physics, self.actions, self.rewards, self.success, *self.obs.values(), *self.next_obs.values()]
+        return sum(a.nbytes for a in arrays) + 2 * sum(f.nbytes for f in self.frames.values()) + EPISODE_OVERHEAD
 
     @property
     def keys(self) -> list[str]:
@@ -222,33 +239,49 @@ class HDF5Recorder:
         self._start = 0.0
 
     def _prepare(self, overwrite: bool) -> int:
-        """Create the file, or check the existing one; returns the next demo number."""
+        """Lock the file, then create it or check the existing one; returns the next demo number.
+
+        Everything is read under the writer's lock, so no other session can add a demo between
+        choosing the number and writing it; a file that cannot be appended to is refused here,
+        before any episode is recorded.
+        """
         path = self.path
-        next_index = 1
-        if path.exists() and not overwrite:
-            try:
-                with open_file(path) as f:
-                    names = demo_names(f)
-                    self.header.check(f)
-                    if names:
-                        stored = sorted(f[DATA][names[0]].get("obs", {}).keys())
-                        if stored != sorted(self._buffer.keys):
-                            raise DataError(f"{path}: its demos observe {', '.join(stored) or 'nothing'}, "
-                                            f"this session {', '.join(sorted(self._buffer.keys))}")
-            except DataError as exc:
-                raise DataError(f"{exc}; choose another file or use --overwrite to replace it") from exc
-            next_index = max((demo_index(n) or 0 for n in names), default=0) + 1
-        elif path.is_dir():
+        if path.is_dir():
             raise DataError(f"{path}: is a folder")
         self._file = AtomicFile(path)
         try:
+            next_index = 1
+            if path.exists() and not overwrite:
+                next_index = self._check_existing()
+                _check_writable(path)
             if next_index == 1 and (overwrite or not path.exists()):
                 self._file.create(self._write_header)
-            self._file.mirror()
+            self._file.check_space(self._buffer.capacity_bytes, kept=next_index - 1)
+            self._file.mirror(background=True)  # a large file is copied while the first episode runs
         except BaseException:
             self._file.close()
             raise
         return next_index
+
+    def _check_existing(self) -> int:
+        """Run ``info --check``'s checks and the header comparison; returns the next demo number."""
+        path = self.path
+        try:
+            with open_file(path) as f:
+                problems = file_problems(f)
+                if problems:
+                    more = f" (and {len(problems) - 1} more problems: mjteleop info {path} --check)" if len(problems) > 1 else ""
+                    raise DataError(problems[0] + more)
+                names = demo_names(f)
+                self.header.check(f)
+                if names:
+                    stored = sorted(f[DATA][names[0]].get("obs", {}).keys())
+                    if stored != sorted(self._buffer.keys):
+                        raise DataError(f"{path}: its demos observe {', '.join(stored) or 'nothing'}, "
+                                        f"this session {', '.join(sorted(self._buffer.keys))}")
+        except DataError as exc:
+            raise DataError(f"{exc}; choose another file or use --overwrite to replace it") from exc
+        return max((demo_index(n) or 0 for n in names), default=0) + 1
 
     def _write_header(self, f: h5py.File) -> None:
         now = time.localtime()
@@ -302,7 +335,9 @@ class HDF5Recorder:
             write_demo(f, name, arrays, obs, next_obs, attrs)
             update_index(f, added=len(arrays["actions"]))
 
+        needed = sum(a.nbytes for a in (*arrays.values(), *obs.values(), *next_obs.values())) + EPISODE_OVERHEAD
         with _signals_held():
+            self._file.check_space(needed, kept=self.next_index - 1)
             self._file.apply(edit)
 
     def close(self) -> None:

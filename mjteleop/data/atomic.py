@@ -9,8 +9,9 @@ a name readers may open is never written to again while anyone has it open:
   replaces the file (rename); readers that had the previous version open keep reading it;
 - the previous version, kept through a hard link, becomes the next scratch copy after the same
   edit is applied to it too, but only if no reader holds it (HDF5 readers take a shared lock on the
-  file while it is open; the writer probes it); otherwise it is left to its readers and the next
-  edit starts from a fresh copy. Each edit is thus written twice and the file is copied once per
+  file while it is open; the writer probes it) and it has no other name (a user's hard link, which
+  thus keeps the version it was made of); otherwise it is left alone and the next edit starts
+  from a fresh copy. Each edit is thus written twice and the file is copied once per
   session plus once per version a reader still held when it was superseded.
 
 Platforms differ in two places, both in :class:`FileSystem`: how a held version is seen
@@ -65,6 +66,24 @@ class FileSystem:
         finally:
             os.close(fd)
 
+    def reserve(self, path: Path, size: int, name: Path) -> None:
+        """Allocate ``size`` bytes past the end of ``path``, or raise :class:`DiskFullError`."""
+        if not hasattr(os, "posix_fallocate"):
+            return
+        fd = os.open(path, os.O_RDWR)
+        try:
+            end = os.fstat(fd).st_size
+            try:
+                os.posix_fallocate(fd, end, size)
+            except OSError as exc:
+                os.ftruncate(fd, end)
+                if exc.errno == errno.ENOSPC:
+                    raise DiskFullError(f"{name}: disk full ({size / 2**20:.1f} MB needed for the episode)") from exc
+                if exc.errno not in (errno.EOPNOTSUPP, errno.EINVAL):  # filesystems without fallocate
+                    raise DataError(f"{name}: cannot write ({exc.strerror})") from exc
+        finally:
+            os.close(fd)
+
     def link(self, source: Path, target: Path) -> None:
         """A second name for ``source``; raises OSError where the filesystem has no hard links (FAT)."""
         os.link(source, target)
@@ -103,6 +122,9 @@ class WindowsFileSystem(FileSystem):
 
     def sync_folder(self, folder: Path) -> None:
         pass  # NTFS journals the rename itself; Windows cannot open a folder to flush it
+
+    def reserve(self, path: Path, size: int, name: Path) -> None:
+        pass  # no posix_fallocate: the free-space check before each edit is the only guard
 
     def held(self, path: Path) -> bool:
         return False
@@ -171,26 +193,25 @@ class AtomicFile:
         self._copier = threading.Thread(target=self._copy_guarded, name="mjteleop-mirror", daemon=True)
         self._copier.start()
 
-    def check_space(self, needed: int, kept: int) -> None:
+    def check_space(self, needed: int) -> None:
         """Raise :class:`DiskFullError` unless the folder has room for an edit of ``needed`` bytes."""
         free = shutil.disk_usage(self.path.parent).free
         want = 2 * needed + SPACE_MARGIN  # the scratch copy, then the previous version
         if not self._mirrored and self._copier is None and self.path.exists():
             want += self.path.stat().st_size
         if free < want:
-            raise DiskFullError(
-                f"{self.path}: disk full ({free / 2**20:.0f} MB free, the next episode needs {want / 2**20:.0f} MB); "
-                f"{kept} episodes are safe in the file"
-            )
+            raise DiskFullError(f"{self.path}: disk full ({free / 2**20:.1f} MB free, {want / 2**20:.1f} MB needed)")
 
-    def apply(self, edit: Edit) -> None:
-        """Apply ``edit`` to the file: the whole edit lands at once, or (after a crash) none of it."""
+    def apply(self, edit: Edit, size: int) -> None:
+        """Apply ``edit``, which adds about ``size`` bytes, to the file: the whole edit lands at once,
+        or (after a crash) none of it."""
         self._join_copier()
+        self.check_space(size)
         self.mirror()
         self._mirrored = False
         self._pending.unlink(missing_ok=True)  # the scratch copy is being extended: not whole until synced
         try:
-            self._write(self.scratch, edit, mode="a")
+            self._write(self.scratch, edit, mode="a", size=size)
         except DataError:
             self._discard_scratch()
             raise
@@ -206,12 +227,13 @@ class AtomicFile:
             self._mirrored = True  # the scratch copy is ahead, which is what the next edit extends
             return
         self._ahead = 0
-        if behind > 1 or not self._settled():
-            self._previous.unlink(missing_ok=True)  # left to its readers; the next edit copies afresh
+        if behind > 1 or self._previous.stat().st_nlink > 1 or not self._settled():
+            # left to its readers (or to another name a user gave it); the next edit copies afresh
+            self._previous.unlink(missing_ok=True)
             return
         os.replace(self._previous, self.scratch)
         try:
-            self._write(self.scratch, edit, mode="a")
+            self._write(self.scratch, edit, mode="a", size=size)
         except DataError:
             self._discard_scratch()  # the file has the edit; the next one starts from a fresh copy
             return
@@ -349,8 +371,15 @@ class AtomicFile:
         self._mirrored = False
         self._ahead = 0
 
-    def _write(self, target: Path, edit: Edit, mode: str) -> None:
-        """Run ``edit`` on ``target`` (a version no reader has open) and fsync it."""
+    def _write(self, target: Path, edit: Edit, mode: str, size: int = 0) -> None:
+        """Run ``edit`` on ``target`` (a version no reader has open) and fsync it.
+
+        The ``size`` bytes the edit needs are allocated first: libhdf5 crashes the process when a
+        write fails for want of space (exit 139), so that has to fail here, before HDF5 writes.
+        HDF5 truncates the file to its own end when it closes, so no space stays reserved.
+        """
+        if size:
+            self.fs.reserve(target, size, self.path)
         try:
             with h5py.File(target, mode, locking=False) as f:
                 edit(f)

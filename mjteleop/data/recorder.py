@@ -18,7 +18,7 @@ import h5py
 import mujoco
 import numpy as np
 
-from mjteleop.data.atomic import AtomicFile
+from mjteleop.data.atomic import AtomicFile, DiskFullError
 from mjteleop.data.check import file_problems
 from mjteleop.data.images import CameraRenderer, image_key
 from mjteleop.data.layout import (
@@ -256,7 +256,10 @@ class HDF5Recorder:
                 _check_writable(path)
             if next_index == 1 and (overwrite or not path.exists()):
                 self._file.create(self._write_header)
-            self._file.check_space(self._buffer.capacity_bytes, kept=next_index - 1)
+            try:
+                self._file.check_space(self._buffer.capacity_bytes)
+            except DiskFullError as exc:
+                raise DiskFullError(f"{exc}; the file holds {next_index - 1} episodes, all intact") from exc
             self._file.mirror(background=True)  # a large file is copied while the first episode runs
         except BaseException:
             self._file.close()
@@ -337,8 +340,10 @@ class HDF5Recorder:
 
         needed = sum(a.nbytes for a in (*arrays.values(), *obs.values(), *next_obs.values())) + EPISODE_OVERHEAD
         with _signals_held():
-            self._file.check_space(needed, kept=self.next_index - 1)
-            self._file.apply(edit)
+            try:
+                self._file.apply(edit, needed)
+            except DiskFullError as exc:
+                raise DiskFullError(f"{exc}; the file holds {self.next_index - 1} episodes, all intact") from exc
 
     def close(self) -> None:
         """Release the renderer and the scratch copy; the file is already complete."""

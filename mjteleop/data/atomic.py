@@ -164,6 +164,7 @@ class AtomicFile:
             raise DataError(f"{path}: cannot write in {folder} ({exc.strerror or exc})") from exc
         self._mirrored = False  # the scratch copy equals the file
         self._ahead = 0  # edits in the scratch copy that a refused replace kept from the file
+        self.copies = 0  # whole-file copies made by this writer (one per session, plus one per held version)
         self._copier: threading.Thread | None = None
         self._copy_error: BaseException | None = None
         try:
@@ -293,6 +294,7 @@ class AtomicFile:
         try:
             shutil.copyfile(self.path, self.scratch)
             self._keep_ownership(self.scratch)
+            self.copies += 1
         except OSError as exc:
             self.scratch.unlink(missing_ok=True)
             if exc.errno == errno.ENOSPC:

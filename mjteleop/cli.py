@@ -226,8 +226,13 @@ def _info_command(args: argparse.Namespace) -> int:
             return 2
         print(f"{args.file}: no problems found")
         return 0
-    print(info_table(args.file))
     problems = check_file(args.file)
+    try:
+        print(info_table(args.file))
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError, UnicodeDecodeError) as exc:  # h5py on damage
+        if not problems:
+            raise
+        raise MjteleopError(f"{problems[0]} (mjteleop info {args.file} --check lists every problem)") from exc
     if problems:
         print(f"mjteleop: warning: {len(problems)} problems (mjteleop info {args.file} --check lists them)", file=sys.stderr)
     return 0

@@ -31,6 +31,7 @@ from mjteleop.data.layout import (
 from mjteleop.data.replay import controller_settings, rebuild_env
 
 NUMERIC_KINDS = "fiub"  # float, signed, unsigned, bool
+H5PY_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError, UnicodeDecodeError)  # h5py on damaged objects
 
 
 def check_file(path: str | Path) -> list[str]:
@@ -46,6 +47,8 @@ def file_problems(f: h5py.File) -> list[str]:
         names = demo_names(f)
     except DataError as exc:
         return [str(exc)]
+    except H5PY_ERRORS as exc:
+        return [f"{path}: {DATA} is unreadable ({_first_line(exc)})"]
     problems: list[str] = []
     seen: dict[int, str] = {}
     for name in names:
@@ -65,17 +68,23 @@ def file_problems(f: h5py.File) -> list[str]:
                 _check_params(where, demo.task_params, template)
         except DataError as exc:
             problems.append(str(exc))
-        except (OSError, RuntimeError, KeyError, ValueError, TypeError) as exc:  # h5py on damaged objects
-            problems.append(f"{where} is unreadable ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})")
-    problems += _index_problems(f, names)
+        except H5PY_ERRORS as exc:
+            problems.append(f"{where} is unreadable ({_first_line(exc)})")
+    try:
+        problems += _index_problems(f, names)
+    except H5PY_ERRORS as exc:
+        problems.append(f"{path}: {DATA} attributes or {MASK} are unreadable ({_first_line(exc)})")
     return problems
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
 
 
 def _check_values(where: str, group: h5py.Group, demo: Demo) -> None:
     """Finite numbers, matching checksums, no empty demo, known extras of the right shape."""
     steps = len(demo.actions)
-    if steps == 0:
-        raise DataError(f"{where} has no steps")
     stored = group.attrs.get("model_sha256")
     if stored is not None and attr_text(stored) != model_checksum(demo.model_file, attr_text(group.attrs.get("task_params", ""))):
         raise DataError(f"{where} model_file or task_params does not match its checksum (damaged)")

@@ -191,6 +191,8 @@ def read_demo(f: h5py.File, name: str) -> Demo:
     _check_demo(path, name, data)
     group = data[name]
     where = f"{path}: {DATA}/{name}"
+    if group["actions"].shape[0] == 0:
+        raise DataError(f"{where} has no steps")
     try:
         model_file = attr_text(group.attrs["model_file"])
         params_text = attr_text(group.attrs["task_params"]) if "task_params" in group.attrs else None

@@ -7,6 +7,7 @@ Thin glue only: parse arguments, build the pieces from the package, run them, an
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
 from collections.abc import Sequence
@@ -52,6 +53,8 @@ def _task_command(args: argparse.Namespace) -> int:
     from mjteleop.env import TeleopEnv
     from mjteleop.session import Session
 
+    if args.mapping is not None and args.device not in MAPPED_DEVICES:
+        raise UsageError(f"--mapping applies to --device {', '.join(MAPPED_DEVICES)}, not {args.device}")
     scene, robot = _robot(args)
     if args.device == "mouse":
         from mjteleop.display.drag_target import drag_target_scene
@@ -119,6 +122,34 @@ def _positive_int(text: str) -> int:
     return value
 
 
+MAX_SEED = 2**32 - 1  # numpy seeds any size, but seed + episode is stored as an HDF5 integer
+
+
+def _seed(text: str) -> int:
+    """argparse type: a seed from 0 to MAX_SEED."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"expected an integer from 0 to {MAX_SEED}, not {text!r}")
+    return value
+
+
+def _sensitivity(text: str) -> float:
+    """argparse type: a finite scale above 0 (NaN or inf would record NaN actions)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number above 0, not {text!r}")
+    return value
+
+
+MAPPED_DEVICES = ("xbox", "gamepad", "keyboard")
+
+
 def _robot(args: argparse.Namespace) -> tuple[Scene | None, Robot]:
     """The scene and robot that --robot / --robot-xml / --ee-site ask for (None: the bundled scene)."""
     if args.robot is not None and args.robot_xml is not None:
@@ -142,11 +173,11 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--camera", default=None, metavar="NAME",
                    help="camera to view from, e.g. agentview (default: free camera; offscreen: frontview)")
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="write the offscreen rendering to this video")
-    p.add_argument("--episodes", type=int, default=None, help="episodes to run (default: until quit)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode k uses seed + k")
+    p.add_argument("--episodes", type=_positive_int, default=None, help="episodes to run (default: until quit)")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the first episode; episode k uses seed + k")
     p.add_argument("--max-fr", type=float, default=20.0, help="control steps per second (default 20 = real time; 0 = as fast as possible)")
-    p.add_argument("--pos-sensitivity", type=float, default=1.0, help="scale of translation input")
-    p.add_argument("--rot-sensitivity", type=float, default=1.0, help="scale of rotation input")
+    p.add_argument("--pos-sensitivity", type=_sensitivity, default=1.0, help="scale of translation input")
+    p.add_argument("--rot-sensitivity", type=_sensitivity, default=1.0, help="scale of rotation input")
     p.add_argument("--mapping", default=None, help="gamepad or keyboard mapping file (TOML or JSON)")
     p.add_argument("--camera-id", type=int, default=0, metavar="N", help="marker device: webcam index (default 0)")
     p.add_argument("--marker-video", default=None, metavar="FILE", help="marker device: read frames from a video file")

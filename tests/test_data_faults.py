@@ -222,3 +222,49 @@ def test_two_sessions_racing_for_one_file_never_clash(tmp_path):
     kept = 1 + outcomes.count(0)
     assert _demos(path) == [f"demo_{k}" for k in range(1, kept + 1)]
     assert main(["info", str(path), "--check"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--episodes", "0"], "--episodes: expected a positive integer, not '0'"),
+        (["--episodes", "-1"], "--episodes: expected a positive integer, not '-1'"),
+        (["--seed", "-1"], "--seed: expected an integer from 0 to 4294967295, not '-1'"),
+        (["--seed", "18446744073709551616"], "--seed: expected an integer from 0 to 4294967295"),
+        (["--cameras", "agentview,agentview"], "--cameras names agentview more than once"),
+        (["--pos-sensitivity", "nan"], "--pos-sensitivity: expected a finite number above 0, not 'nan'"),
+        (["--rot-sensitivity", "inf"], "--rot-sensitivity: expected a finite number above 0, not 'inf'"),
+    ],
+)
+def test_bad_command_lines_are_refused_before_anything_is_recorded(tmp_path, capsys, args, needle):
+    """Item 6: one line, exit 2, no file."""
+    path = tmp_path / "x.hdf5"
+    assert main(["lift", "--device", "scripted", "--render", "none", "--max-fr", "0", "--episodes", "1",
+                 "--out", str(path), *args]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count("\n") == 1 and needle in captured.err, captured.err
+    assert not path.exists() and "episode 0" not in captured.out
+
+
+def test_robot_xml_of_a_folder_gives_only_our_line(tmp_path):
+    """Item 6: MuJoCo's own "WARNING: Must provide extension" line no longer comes first."""
+    proc = cli("lift", "--device", "scripted", "--render", "none", "--episodes", "1", "--robot-xml", str(tmp_path), "--ee-site", "tcp")
+    assert proc.returncode == 2
+    assert proc.stdout == "" and proc.stderr == f"mjteleop: error: {tmp_path}: is a folder, not an MJCF file\n"
+
+
+def test_hostile_mapping_files_give_one_line(tmp_path):
+    """Item 5: non-UTF-8 TOML, JSON nested 100,000 deep, and a mapping given to a device that has none."""
+    not_utf8, deep, malformed = tmp_path / "pad.toml", tmp_path / "deep.json", tmp_path / "broken.toml"
+    not_utf8.write_bytes(b'[axes]\nx = "\xff\xfe"\n')
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    malformed.write_text("{not toml")
+    cases = [
+        ("keyboard", not_utf8, "pad.toml: not UTF-8 text"),
+        ("keyboard", deep, "deep.json: nested too deeply to be a mapping"),
+        ("scripted", malformed, "--mapping applies to --device xbox, gamepad, keyboard, not scripted"),
+    ]
+    for device, mapping, needle in cases:
+        proc = cli("lift", "--device", device, "--render", "none", "--episodes", "1", "--mapping", str(mapping))
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.count("\n") == 1 and needle in proc.stderr and "Traceback" not in proc.stderr, proc.stderr

@@ -31,6 +31,9 @@ def parse_cameras(text: str) -> tuple[str, ...]:
     cameras = tuple(name.strip() for name in text.split(",") if name.strip())
     if not cameras:
         raise CameraError("--cameras needs at least one camera name")
+    twice = sorted({name for name in cameras if cameras.count(name) > 1})
+    if twice:
+        raise CameraError(f"--cameras names {', '.join(twice)} more than once")
     return cameras
 
 

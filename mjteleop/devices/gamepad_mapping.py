@@ -147,6 +147,8 @@ def read_mapping_file(path: str | Path) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise MappingError(f"cannot read mapping file {path}: {error.strerror}") from None
+    except UnicodeDecodeError:
+        raise MappingError(f"{path.name}: not UTF-8 text (mapping files are TOML or JSON)") from None
     suffix = path.suffix.lower()
     try:
         if suffix == ".toml":
@@ -158,6 +160,8 @@ def read_mapping_file(path: str | Path) -> dict[str, Any]:
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as error:
         message = str(error).splitlines()[0]
         raise MappingError(f"{path.name}: not valid {suffix[1:].upper()}: {message}") from None
+    except RecursionError:
+        raise MappingError(f"{path.name}: nested too deeply to be a mapping") from None
     if not isinstance(data, dict):
         raise MappingError(f"{path.name}: the top level must be a table")
     return data

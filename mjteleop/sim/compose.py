@@ -52,6 +52,8 @@ class RobotDescriptionError(MjteleopError):
 def load_robot_spec(path: str | Path) -> mujoco.MjSpec:
     """Parse a robot MJCF with its asset file paths made absolute, so they resolve from anywhere."""
     path = Path(path).resolve()
+    if not path.is_file():  # before MuJoCo, which would print its own warning line first
+        raise CompositionError(f"{path}: {'is a folder, not an MJCF file' if path.is_dir() else 'no such file'}")
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:

@@ -137,13 +137,13 @@ def _seed(text: str) -> int:
 
 
 def _sensitivity(text: str) -> float:
-    """argparse type: a finite scale above 0 (NaN or inf would record NaN actions)."""
+    """argparse type: a finite scale of at least 0 (NaN or inf would record NaN actions)."""
     try:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a finite number above 0, not {text!r}")
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number of at least 0, not {text!r}")
     return value
 
 

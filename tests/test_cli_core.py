@@ -31,7 +31,7 @@ def test_same_seed_gives_the_same_episodes(capsys):
     [
         (["lfit"], "invalid choice: 'lfit'"),
         (["lift", "--device", "joystick"], "invalid choice: 'joystick'"),
-        (["lift", "--episodes", "many"], "invalid int value"),
+        (["lift", "--episodes", "many"], "expected a positive integer, not 'many'"),
         ([], "required"),
     ],
 )

@@ -232,8 +232,8 @@ def test_two_sessions_racing_for_one_file_never_clash(tmp_path):
         (["--seed", "-1"], "--seed: expected an integer from 0 to 4294967295, not '-1'"),
         (["--seed", "18446744073709551616"], "--seed: expected an integer from 0 to 4294967295"),
         (["--cameras", "agentview,agentview"], "--cameras names agentview more than once"),
-        (["--pos-sensitivity", "nan"], "--pos-sensitivity: expected a finite number above 0, not 'nan'"),
-        (["--rot-sensitivity", "inf"], "--rot-sensitivity: expected a finite number above 0, not 'inf'"),
+        (["--pos-sensitivity", "nan"], "--pos-sensitivity: expected a finite number of at least 0, not 'nan'"),
+        (["--rot-sensitivity", "inf"], "--rot-sensitivity: expected a finite number of at least 0, not 'inf'"),
     ],
 )
 def test_bad_command_lines_are_refused_before_anything_is_recorded(tmp_path, capsys, args, needle):

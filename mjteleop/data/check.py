@@ -9,6 +9,7 @@ module does not know are ignored (other tools add their own); ``interventions`` 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ from mjteleop.data.layout import (
 )
 from mjteleop.data.replay import controller_settings, rebuild_env
 
+CHECKED_XATTR = "user.mjteleop.checked"  # set by a writer on the version it verified and wrote
 NUMERIC_KINDS = "fiub"  # float, signed, unsigned, bool
 H5PY_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError, UnicodeDecodeError)  # h5py on damaged objects
 
@@ -96,6 +98,8 @@ def _check_values(where: str, group: h5py.Group, demo: Demo) -> None:
             arrays[key] = group[key][()]
     for prefix in ("obs", "next_obs"):
         for key, dataset in group.get(prefix, {}).items():
+            if dataset.dtype == np.uint8 and dataset.ndim == 4:
+                continue  # images: any byte is a valid pixel, and replay does not read them (not read: most of the file)
             arrays[f"{prefix}/{key}"] = dataset[()]
     for key, values in arrays.items():
         if values.dtype.kind not in NUMERIC_KINDS:
@@ -165,3 +169,27 @@ def _index_problems(f: h5py.File, names: list[str]) -> list[str]:
 def _first_attrs(data: h5py.Group, names: list[str]) -> h5py.AttributeManager | dict:
     """Attributes of the first demo (files mjteleop wrote carry model_sha256 and its own split)."""
     return data[names[0]].attrs if names else {}
+
+
+def mark_checked(path: str | Path) -> None:
+    """Note on the file (an extended attribute, where the filesystem has them) that its writer
+    verified every demo of this very version, so the next append need not check them again."""
+    if not hasattr(os, "setxattr"):
+        return
+    stat = os.stat(path)
+    try:
+        os.setxattr(path, CHECKED_XATTR, json.dumps([stat.st_size, stat.st_mtime_ns]).encode())
+    except OSError:
+        pass  # no extended attributes here (FAT, some network filesystems): the next append checks in full
+
+
+def is_checked(path: str | Path) -> bool:
+    """Whether the file is still the version its writer verified (same size and modification time)."""
+    if not hasattr(os, "getxattr"):
+        return False
+    try:
+        stamp = json.loads(os.getxattr(path, CHECKED_XATTR))
+        stat = os.stat(path)
+    except (OSError, ValueError):
+        return False
+    return stamp == [stat.st_size, stat.st_mtime_ns]

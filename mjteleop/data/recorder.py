@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 from mjteleop.data.atomic import AtomicFile, DiskFullError
-from mjteleop.data.check import file_problems
+from mjteleop.data.check import file_problems, is_checked, mark_checked
 from mjteleop.data.images import CameraRenderer, image_key
 from mjteleop.data.layout import (
     ACTION_DIM,
@@ -271,11 +271,12 @@ class HDF5Recorder:
         path = self.path
         try:
             with open_file(path) as f:
-                problems = file_problems(f)
+                own = is_checked(path)  # the version a session of mjteleop verified and wrote: nothing to re-check
+                problems = [] if own else file_problems(f)
                 if problems:
                     more = f" (and {len(problems) - 1} more problems: mjteleop info {path} --check)" if len(problems) > 1 else ""
                     raise DataError(problems[0] + more)
-                names = demo_names(f)
+                names = sorted(f[DATA], key=lambda n: demo_index(n) or 0) if own else demo_names(f)
                 self.header.check(f)
                 if names:
                     stored = sorted(f[DATA][names[0]].get("obs", {}).keys())
@@ -348,4 +349,6 @@ class HDF5Recorder:
     def close(self) -> None:
         """Release the renderer and the scratch copy; the file is already complete."""
         self._buffer.close()
+        if self._file.ahead == 0 and self.path.exists():
+            mark_checked(self.path)  # still under the lock: every demo of this version was verified or written here
         self._file.close()

@@ -246,7 +246,7 @@ def _replay_command(args: argparse.Namespace) -> int:
 
 
 def _info_command(args: argparse.Namespace) -> int:
-    from mjteleop.data.check import check_file
+    from mjteleop.data.check import check_file, is_checked
     from mjteleop.data.info import info_table
 
     if args.check:
@@ -257,7 +257,7 @@ def _info_command(args: argparse.Namespace) -> int:
             return 2
         print(f"{args.file}: no problems found")
         return 0
-    problems = check_file(args.file)
+    problems = [] if is_checked(args.file) else check_file(args.file)  # the table stays quick on a file mjteleop wrote
     try:
         print(info_table(args.file))
     except (OSError, RuntimeError, KeyError, ValueError, TypeError, UnicodeDecodeError) as exc:  # h5py on damage

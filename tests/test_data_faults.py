@@ -268,3 +268,22 @@ def test_hostile_mapping_files_give_one_line(tmp_path):
         proc = cli("lift", "--device", device, "--render", "none", "--episodes", "1", "--mapping", str(mapping))
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.count("\n") == 1 and needle in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_a_file_changed_after_its_session_is_checked_in_full_before_appending(tmp_path, capsys):
+    """The writer stamps the version it verified and wrote; any later change (here NaN written in
+    place with h5py) voids the stamp, so the next append runs every check again."""
+    from mjteleop.data.check import is_checked
+
+    path = tmp_path / "demos.hdf5"
+    assert record(path, episodes=1) == 0
+    assert is_checked(path)
+    with h5py.File(path, "a") as f:
+        f["data/demo_1/actions"][0, 0] = np.nan
+    assert not is_checked(path)
+    before = fingerprint(path)
+    capsys.readouterr()
+    assert record(path, episodes=1) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "demo_1/actions has 1 values that are NaN or infinite" in err
+    assert fingerprint(path) == before

@@ -96,6 +96,8 @@ class FileSystem:
             fd = os.open(path, os.O_RDONLY)
         except FileNotFoundError:
             return False
+        except OSError:
+            return True  # cannot even look: leave it alone
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -385,7 +387,7 @@ class AtomicFile:
         try:
             with h5py.File(target, mode, locking=False) as f:
                 edit(f)
-            fd = os.open(target, os.O_RDONLY)
+            fd = os.open(target, os.O_RDWR)  # Windows flushes (FlushFileBuffers) only a handle open for writing
             try:
                 os.fsync(fd)
             finally:

@@ -62,7 +62,7 @@ def file_problems(f: h5py.File) -> list[str]:
     for name in names:
         where = f"{path}: {DATA}/{name}"
         try:
-            demo = read_demo(f, name)
+            demo = read_demo(f, name, structure_checked=True)
             _check_values(where, f[DATA][name], demo)
             if template is None and demo.task_params is not None:
                 template = _task_template(f, demo, where)

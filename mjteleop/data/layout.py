@@ -177,9 +177,9 @@ class Demo:
     scene: Scene  # the compiled model_file
 
 
-def read_demo(f: h5py.File, name: str) -> Demo:
-    """Load one demonstration after checking its structure, that its model_file compiles and that
-    the model fits its states."""
+def read_demo(f: h5py.File, name: str, structure_checked: bool = False) -> Demo:
+    """Load one demonstration after checking its structure (unless ``demo_names`` just did), that
+    its model_file compiles and that the model fits its states."""
     path = f.filename
     data = f.get(DATA)
     if not isinstance(data, h5py.Group):
@@ -188,7 +188,8 @@ def read_demo(f: h5py.File, name: str) -> Demo:
         names = sorted((n for n in data if demo_index(n) is not None), key=demo_index)
         listing = f"{names[0]} .. {names[-1]}" if names else "none"
         raise DataError(f"{path}: no demonstration {name!r} (demos: {listing})")
-    _check_demo(path, name, data)
+    if not structure_checked:
+        _check_demo(path, name, data)
     group = data[name]
     where = f"{path}: {DATA}/{name}"
     if group["actions"].shape[0] == 0:

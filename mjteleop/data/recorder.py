@@ -345,6 +345,8 @@ class HDF5Recorder:
                 self._file.apply(edit, needed)
             except DiskFullError as exc:
                 raise DiskFullError(f"{exc}; the file holds {self.next_index - 1} episodes, all intact") from exc
+            if self._file.ahead == 0:
+                mark_checked(self.path)  # so a session killed later still leaves a file the next one need not re-check
 
     def close(self) -> None:
         """Release the renderer and the scratch copy; the file is already complete."""

@@ -30,6 +30,12 @@ def _edit(good, path, change):
         change(f["data/demo_1"], f)
 
 
+def _not_utf8(group, key):
+    """What a flipped top bit in a UTF-8 string attribute gives."""
+    raw = group.attrs[key].encode()[:200] + b"\xff\xfe"
+    group.attrs.create(key, data=np.array(raw, dtype=h5py.string_dtype("utf-8", len(raw))))
+
+
 def _replace(group, key, values):
     del group[key]
     group.create_dataset(key, data=values)
@@ -43,7 +49,7 @@ DAMAGE = {
                    + [g.attrs.__setitem__("num_samples", 0)], "demo_1 has no steps"),
     "model_does_not_compile": (lambda g, f: g.attrs.__setitem__("model_file", g.attrs["model_file"].replace("<worldbody>", "<worldbody><geom size='x'/>", 1)),
                                "demo_1 model_file does not compile"),
-    "model_not_utf8": (lambda g, f: g.attrs.__setitem__("model_file", np.void(b"<mujoco>\xff\xfe</mujoco>")), "demo_1"),
+    "model_not_utf8": (lambda g, f: _not_utf8(g, "model_file"), "demo_1 has a text attribute that is not valid UTF-8"),
     "states_width": (lambda g, f: _replace(g, "states", g["states"][:, :-1]), "states has width 31"),
     "unknown_flag": (lambda g, f: g["physics_state"].attrs.__setitem__("flags", ["mjSTATE_TIME", "mjSTATE_WARP"]),
                      "physics_state flag 'mjSTATE_WARP' is unknown"),
@@ -114,3 +120,18 @@ def test_fuzz_50_byte_flips_through_check_replay_and_append(tmp_path, good, caps
         assert "Traceback" not in err
         path.unlink()
     assert outcomes["refused"] >= 15, outcomes  # here 30 of 50: the rest land in unused bytes and replay exactly
+
+
+@pytest.mark.parametrize("byte", [0, 7])  # lowest mantissa byte (a 1e-16 relative change), sign/exponent byte
+def test_a_flipped_byte_in_raw_state_data_is_a_read_error_not_a_divergence(tmp_path, good, capsys, byte):
+    """Item 7: fletcher32 turns a raw-data flip (which replayed as divergence 2e-7 or 2e187, exit 0) into exit 2."""
+    with h5py.File(good, "r") as f:
+        offset = f["data/demo_1/states"].id.get_chunk_info(0).byte_offset + 8 * 40 + byte  # row 1, a qpos value
+    data = bytearray(good.read_bytes())
+    data[offset] ^= 0x10
+    path = tmp_path / "flipped.hdf5"
+    path.write_bytes(bytes(data))
+    for argv in (["info", str(path), "--check"], ["replay", str(path), "--render", "none"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "data/demo_1" in err and "unreadable" in err, err

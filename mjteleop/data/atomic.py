@@ -14,10 +14,10 @@ a name readers may open is never written to again while anyone has it open:
   from a fresh copy. Each edit is thus written twice and the file is copied once per
   session plus once per version a reader still held when it was superseded.
 
-Platforms differ in two places, both in :class:`FileSystem`: how a held version is seen
-(POSIX: the HDF5 lock probe; Windows: HDF5 takes no lock there, but Windows refuses to replace a
-file another program has open, and the edit then waits in the scratch copy, see
-:class:`WindowsFileSystem`) and whether the folder can be synced. The writer's own lock is the
+Platforms differ only inside :class:`FileSystem`: how a held version is seen (POSIX: the HDF5
+lock probe; Windows: HDF5 takes no lock there, but Windows refuses to replace a file another
+program has open, and the edit then waits in the scratch copy, see :class:`WindowsFileSystem`),
+whether the folder can be synced and whether space can be reserved before HDF5 writes. The writer's own lock is the
 ``filelock`` package's, which the OS releases when the process dies, on every platform.
 """
 
@@ -211,10 +211,11 @@ class AtomicFile:
         self._join_copier()
         self.check_space(size)
         self.mirror()
+        self.fs.reserve(self.scratch, size, self.path)  # a full disk stops here, the scratch copy untouched
         self._mirrored = False
         self._pending.unlink(missing_ok=True)  # the scratch copy is being extended: not whole until synced
         try:
-            self._write(self.scratch, edit, mode="a", size=size)
+            self._write(self.scratch, edit, mode="a")
         except DataError:
             self._discard_scratch()
             raise

@@ -204,10 +204,12 @@ class HDF5Recorder:
     """The session's :class:`~mjteleop.session.Recorder`, writing robosuite/robomimic-layout HDF5.
 
     Each episode is buffered in preallocated arrays; a kept one is appended through
-    :class:`~mjteleop.data.atomic.AtomicFile`, so the file always holds whole episodes and a crash at
-    any moment leaves every earlier one intact. By default only successful episodes are kept, like
-    robosuite's collector. An existing file is appended to after its layout and settings are
-    checked; ``overwrite`` replaces it. Path problems surface here, before the first episode.
+    :class:`~mjteleop.data.atomic.AtomicFile`, so the file always holds whole episodes, readers
+    keep the version they opened, and a crash at any moment leaves every earlier one intact. By
+    default only successful episodes are kept, like robosuite's collector. An existing file is
+    appended to after ``info --check``'s checks (skipped for the version a session of mjteleop
+    verified and wrote itself) and a comparison of its settings; ``overwrite`` replaces it. Path,
+    permission and free-space problems surface here, before the first episode.
     """
 
     def __init__(

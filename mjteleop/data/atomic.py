@@ -265,8 +265,11 @@ class AtomicFile:
                     ) from exc
                 time.sleep(0.2)
         self._discard_scratch()
+        try:
+            self._lock_path.unlink(missing_ok=True)  # while still locked: a writer starting now makes a fresh lock file
+        except PermissionError:
+            pass  # Windows removes no open file; filelock deletes its lock file there on release
         self._lock.release()
-        self._lock_path.unlink(missing_ok=True)
 
     @property
     def ahead(self) -> int:

@@ -7,6 +7,7 @@ Thin glue only: parse arguments, build the pieces from the package, run them, an
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import warnings
 from collections.abc import Sequence
@@ -74,6 +75,8 @@ def _task_command(args: argparse.Namespace) -> int:
     from mjteleop.env import TeleopEnv
     from mjteleop.session import Session
 
+    if args.mapping is not None and args.device not in MAPPED_DEVICES:
+        raise UsageError(f"--mapping applies to --device {', '.join(MAPPED_DEVICES)}, not {args.device}")
     scene, robot = _robot(args)
     if args.device == "mouse":
         from mjteleop.display.drag_target import drag_target_scene
@@ -167,6 +170,34 @@ def _positive_int(text: str) -> int:
     return value
 
 
+MAX_SEED = 2**32 - 1  # numpy seeds any size, but seed + episode is stored as an HDF5 integer
+
+
+def _seed(text: str) -> int:
+    """argparse type: a seed from 0 to MAX_SEED."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"expected an integer from 0 to {MAX_SEED}, not {text!r}")
+    return value
+
+
+def _sensitivity(text: str) -> float:
+    """argparse type: a finite scale of at least 0 (NaN or inf would record NaN actions)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number of at least 0, not {text!r}")
+    return value
+
+
+MAPPED_DEVICES = ("xbox", "gamepad", "keyboard")
+
+
 def _robot(args: argparse.Namespace) -> tuple[Scene | None, Robot]:
     """The scene and robot that --robot / --robot-xml / --ee-site ask for (None: the bundled scene)."""
     if args.robot is not None and args.robot_xml is not None:
@@ -196,13 +227,13 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--camera", default=None, metavar="NAME",
                    help="camera to view from, e.g. agentview (default: free camera; offscreen: frontview)")
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="write the offscreen rendering to this video")
-    p.add_argument("--episodes", type=int, default=None,
+    p.add_argument("--episodes", type=_positive_int, default=None,
                    help=f"episodes to run (default: until quit; {EVALUATION_EPISODES} with --device none)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode k uses seed + k")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the first episode; episode k uses seed + k")
     p.add_argument("--max-fr", type=float, default=None,
                    help="control steps per second (default 20 = real time; 0 = as fast as possible, the default of --device none without a window)")
-    p.add_argument("--pos-sensitivity", type=float, default=1.0, help="scale of translation input")
-    p.add_argument("--rot-sensitivity", type=float, default=1.0, help="scale of rotation input")
+    p.add_argument("--pos-sensitivity", type=_sensitivity, default=1.0, help="scale of translation input")
+    p.add_argument("--rot-sensitivity", type=_sensitivity, default=1.0, help="scale of rotation input")
     p.add_argument("--mapping", default=None, help="gamepad or keyboard mapping file (TOML or JSON)")
     p.add_argument("--camera-id", type=int, default=0, metavar="N", help="marker device: webcam index (default 0)")
     p.add_argument("--marker-video", default=None, metavar="FILE", help="marker device: read frames from a video file")
@@ -256,8 +287,13 @@ def _replay_command(args: argparse.Namespace) -> int:
     if mode == "native":
         prepare_viewer()  # before MuJoCo is imported, as is prepare_gl
     prepare_gl("offscreen" if args.video else mode)
+    from mjteleop.data.check import check_file
     from mjteleop.data.replay import Replayer
 
+    problems = check_file(args.file)  # replay only what it can replay faithfully
+    if problems:
+        more = f" (and {len(problems) - 1} more: mjteleop info {args.file} --check)" if len(problems) > 1 else ""
+        raise MjteleopError(problems[0] + more)
     replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera)
     try:
         results = replayer.run(args.demo)
@@ -268,9 +304,34 @@ def _replay_command(args: argparse.Namespace) -> int:
 
 
 def _info_command(args: argparse.Namespace) -> int:
+    from mjteleop.data.check import check_file, is_checked
     from mjteleop.data.info import info_table
 
-    print(info_table(args.file))
+    if args.check:
+        problems = check_file(args.file)
+        for line in problems:
+            print(line, file=sys.stderr)
+        if problems:
+            return 2
+        print(f"{args.file}: no problems found")
+        return 0
+    problems = [] if is_checked(args.file) else check_file(args.file)  # the table stays quick on a file mjteleop wrote
+    try:
+        print(info_table(args.file))
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError, UnicodeDecodeError) as exc:  # h5py on damage
+        if not problems:
+            raise
+        raise MjteleopError(f"{problems[0]} (mjteleop info {args.file} --check lists every problem)") from exc
+    if problems:
+        print(f"mjteleop: warning: {len(problems)} problems (mjteleop info {args.file} --check lists them)", file=sys.stderr)
+    return 0
+
+
+def _merge_command(args: argparse.Namespace) -> int:
+    from mjteleop.data.merge import merge
+
+    demos = merge(args.files, args.out)
+    print(f"merged {demos} demos from {len(args.files)} files into {args.out}")
     return 0
 
 
@@ -314,6 +375,12 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p = commands.add_parser("info", help="table of the demonstrations in a file")
     p.set_defaults(func=_info_command)
     p.add_argument("file", metavar="FILE.hdf5")
+    p.add_argument("--check", action="store_true",
+                   help="validate everything replay and appending need; one line per problem, exit 2 if any")
+    p = commands.add_parser("merge", help="combine demonstration files of one task and layout into a new file")
+    p.set_defaults(func=_merge_command)
+    p.add_argument("files", nargs="+", metavar="FILE.hdf5")
+    p.add_argument("--out", required=True, metavar="OUT.hdf5", help="the merged file (must not exist yet)")
     p = commands.add_parser("export-images", help="add camera observations to a recorded file by replaying it offscreen")
     p.set_defaults(func=_export_images_command)
     p.add_argument("file", metavar="FILE.hdf5")

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import signal
+import stat
 import threading
 import time
 from collections.abc import Iterator, Sequence
@@ -16,7 +18,8 @@ import h5py
 import mujoco
 import numpy as np
 
-from mjteleop.data.atomic import AtomicFile
+from mjteleop.data.atomic import AtomicFile, DiskFullError
+from mjteleop.data.check import file_problems, is_checked, mark_checked
 from mjteleop.data.images import CameraRenderer, image_key
 from mjteleop.data.layout import (
     ACTION_DIM,
@@ -42,6 +45,14 @@ if TYPE_CHECKING:
     from mjteleop.devices.takeover import Takeover
 
 HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)  # delivered only after an append completes
+EPISODE_OVERHEAD = 256 * 1024  # bytes of an appended episode beyond its arrays: attributes (model_file), HDF5 metadata
+
+
+def _check_writable(path: Path) -> None:
+    """Refuse a file nobody may write (its mode) before an episode is recorded into it."""
+    mode = path.stat().st_mode
+    if not mode & 0o222 or not os.access(path, os.W_OK):
+        raise DataError(f"{path}: is read-only (mode {stat.S_IMODE(mode):o}); make it writable or choose another file")
 
 
 def camera_kwargs(cameras: Sequence[str], size: int) -> dict[str, Any]:
@@ -109,6 +120,12 @@ class _EpisodeBuffer:
         # frames[i] is the image before actions[i]; frames[i + 1] the one after it.
         self.frames = {image_key(c): np.zeros((n + 1, image_size, image_size, 3), np.uint8) for c in cameras}
         self.steps = 0
+
+    @property
+    def capacity_bytes(self) -> int:
+        """What a full-horizon episode adds to the file, at most."""
+        arrays = [self.states, self.physics, self.actions, self.rewards, self.success, *self.obs.values(), *self.next_obs.values()]
+        return sum(a.nbytes for a in arrays) + 2 * sum(f.nbytes for f in self.frames.values()) + EPISODE_OVERHEAD
 
     @property
     def keys(self) -> list[str]:
@@ -195,10 +212,12 @@ class HDF5Recorder:
     """The session's :class:`~mjteleop.session.Recorder`, writing robosuite/robomimic-layout HDF5.
 
     Each episode is buffered in preallocated arrays; a kept one is appended through
-    :class:`~mjteleop.data.atomic.AtomicFile`, so the file always holds whole episodes and a crash at
-    any moment leaves every earlier one intact. By default only successful episodes are kept, like
-    robosuite's collector. An existing file is appended to after its layout and settings are
-    checked; ``overwrite`` replaces it. Path problems surface here, before the first episode.
+    :class:`~mjteleop.data.atomic.AtomicFile`, so the file always holds whole episodes, readers
+    keep the version they opened, and a crash at any moment leaves every earlier one intact. By
+    default only successful episodes are kept, like robosuite's collector. An existing file is
+    appended to after ``info --check``'s checks (skipped for the version a session of mjteleop
+    verified and wrote itself) and a comparison of its settings; ``overwrite`` replaces it. Path,
+    permission and free-space problems surface here, before the first episode.
     """
 
     def __init__(
@@ -234,33 +253,53 @@ class HDF5Recorder:
         self._start = 0.0
 
     def _prepare(self, overwrite: bool) -> int:
-        """Create the file, or check the existing one; returns the next demo number."""
+        """Lock the file, then create it or check the existing one; returns the next demo number.
+
+        Everything is read under the writer's lock, so no other session can add a demo between
+        choosing the number and writing it; a file that cannot be appended to is refused here,
+        before any episode is recorded.
+        """
         path = self.path
-        next_index = 1
-        if path.exists() and not overwrite:
-            try:
-                with open_file(path) as f:
-                    names = demo_names(f)
-                    self.header.check(f)
-                    if names:
-                        stored = sorted(f[DATA][names[0]].get("obs", {}).keys())
-                        if stored != sorted(self._buffer.keys):
-                            raise DataError(f"{path}: its demos observe {', '.join(stored) or 'nothing'}, "
-                                            f"this session {', '.join(sorted(self._buffer.keys))}")
-            except DataError as exc:
-                raise DataError(f"{exc}; choose another file or use --overwrite to replace it") from exc
-            next_index = max((demo_index(n) or 0 for n in names), default=0) + 1
-        elif path.is_dir():
+        if path.is_dir():
             raise DataError(f"{path}: is a folder")
         self._file = AtomicFile(path)
         try:
+            next_index = 1
+            if path.exists() and not overwrite:
+                next_index = self._check_existing()
+                _check_writable(path)
             if next_index == 1 and (overwrite or not path.exists()):
                 self._file.create(self._write_header)
-            self._file.mirror()
+            try:
+                self._file.check_space(self._buffer.capacity_bytes)
+            except DiskFullError as exc:
+                raise DiskFullError(f"{exc}; the file holds {next_index - 1} episodes, all intact") from exc
+            self._file.mirror(background=True)  # a large file is copied while the first episode runs
         except BaseException:
             self._file.close()
             raise
         return next_index
+
+    def _check_existing(self) -> int:
+        """Run ``info --check``'s checks and the header comparison; returns the next demo number."""
+        path = self.path
+        try:
+            with open_file(path) as f:
+                own = is_checked(path)  # the version a session of mjteleop verified and wrote: nothing to re-check
+                problems = [] if own else file_problems(f)
+                if problems:
+                    more = f" (and {len(problems) - 1} more problems: mjteleop info {path} --check)" if len(problems) > 1 else ""
+                    raise DataError(problems[0] + more)
+                names = sorted(f[DATA], key=lambda n: demo_index(n) or 0) if own else demo_names(f)
+                self.header.check(f)
+                if names:
+                    stored = sorted(f[DATA][names[0]].get("obs", {}).keys())
+                    if stored != sorted(self._buffer.keys):
+                        raise DataError(f"{path}: its demos observe {', '.join(stored) or 'nothing'}, "
+                                        f"this session {', '.join(sorted(self._buffer.keys))}")
+        except DataError as exc:
+            raise DataError(f"{exc}; choose another file or use --overwrite to replace it") from exc
+        return max((demo_index(n) or 0 for n in names), default=0) + 1
 
     def _write_header(self, f: h5py.File) -> None:
         now = time.localtime()
@@ -316,10 +355,18 @@ class HDF5Recorder:
             write_demo(f, name, arrays, obs, next_obs, attrs)
             update_index(f, added=len(arrays["actions"]))
 
+        needed = sum(a.nbytes for a in (*arrays.values(), *obs.values(), *next_obs.values())) + EPISODE_OVERHEAD
         with _signals_held():
-            self._file.apply(edit)
+            try:
+                self._file.apply(edit, needed)
+            except DiskFullError as exc:
+                raise DiskFullError(f"{exc}; the file holds {self.next_index - 1} episodes, all intact") from exc
+            if self._file.ahead == 0:
+                mark_checked(self.path)  # so a session killed later still leaves a file the next one need not re-check
 
     def close(self) -> None:
         """Release the renderer and the scratch copy; the file is already complete."""
         self._buffer.close()
+        if self._file.ahead == 0 and self.path.exists():
+            mark_checked(self.path)  # still under the lock: every demo of this version was verified or written here
         self._file.close()

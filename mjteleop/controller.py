@@ -13,7 +13,15 @@ from mjteleop.ik.kinematic_model import kinematic_model
 from mjteleop.ik.pose_target import Leash, PoseTarget, Workspace
 from mjteleop.ik.solver import IKSettings
 from mjteleop.ik.teleop import TeleopIK
-from mjteleop.sim.actuation import JointDriver, PDGains, TorqueDriver, compensates_gravity, driver_type, make_driver
+from mjteleop.sim.actuation import (
+    JointDriver,
+    PDGains,
+    TorqueDriver,
+    compensates_gravity,
+    driver_type,
+    gripper_ends,
+    make_driver,
+)
 from mjteleop.sim.arm import Arm, ArmSpecError, actuator_joints, chain_joints, gripper_candidates, joint_actuators, name2id
 from mjteleop.sim.robot import hand_geoms
 
@@ -225,9 +233,9 @@ class TeleopController:
                 gravity = "with gravity feed-forward"
             drive = f"position servos ({actuators}), {gravity}"
         if self.gripper_ids:
+            opened, closed = gripper_ends(model, self.gripper_ids)
             ranges = "; ".join(
-                f"{model.actuator(g).name} {model.actuator_ctrlrange[g, 1]:g} open .. {model.actuator_ctrlrange[g, 0]:g} closed"
-                for g in self.gripper_ids
+                f"{model.actuator(g).name} {o:g} open .. {c:g} closed" for g, o, c in zip(self.gripper_ids, opened, closed)
             )
             gripper = ranges + (" (driven together)" if len(self.gripper_ids) > 1 else "")
         else:

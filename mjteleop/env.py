@@ -12,7 +12,7 @@ from mjteleop.ik.pose_target import Leash, Workspace
 from mjteleop.ik.solver import IKSettings
 from mjteleop.sim.actuation import JointDriver
 from mjteleop.sim.arm import actuator_joints
-from mjteleop.sim.assets import model_path
+from mjteleop.sim.bundled import bundled_scene
 from mjteleop.sim.robot import PANDA, Robot
 from mjteleop.sim.scene import Scene
 from mjteleop.tasks import TASKS, Task, TaskParams
@@ -22,6 +22,7 @@ ACTION_DIM = 7  # dx, dy, dz, drx, dry, drz, gripper
 # Where the TCP target may go on the table scenes (world frame): over the table, above its top.
 TABLE_WORKSPACE = Workspace(lower=np.array([-0.45, -0.45, 0.81]), upper=np.array([0.45, 0.45, 1.45]))
 TABLE_OBSTACLES = ("table_collision",)
+EEF_BODY = "robot0_right_hand"  # robosuite's robot0_eef_quat is this body's orientation
 
 
 class UnknownTaskError(MjteleopError):
@@ -48,7 +49,7 @@ class TeleopEnv:
         if task not in TASKS:
             raise UnknownTaskError(f"unknown task {task!r}; choose one of: {', '.join(TASKS)}")
         task_cls = TASKS[task]
-        self.scene = scene if scene is not None else Scene.from_file(model_path(task_cls.scene))
+        self.scene = scene if scene is not None else bundled_scene(task_cls.scene)
         self.model, self.data = self.scene.model, self.scene.data
         self.robot = robot
         self.control_dt = 1.0 / control_hz
@@ -68,7 +69,7 @@ class TeleopEnv:
         self.arm = self.controller.arm
         self.ik = self.controller.ik
         self.substeps = self.controller.substeps
-        self.task: Task = task_cls(self.model, self.arm)
+        self.task: Task = task_cls(self.model, self.arm, self.controller.gripper_ids)
         self.home_key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
         self._command = Command()
         self.controller.reset(self.data)  # binds the driver to this scene's data
@@ -76,6 +77,7 @@ class TeleopEnv:
         self.steps = 0
         self.obs = self._allocate_observations()
         self._finger_adr = self._finger_qpos_adr()
+        self._eef_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, EEF_BODY)
         self._quat = np.zeros(4)
 
     # -- episode ---------------------------------------------------------------------------
@@ -146,8 +148,8 @@ class TeleopEnv:
         return {key: np.zeros(size) for key, size in shapes.items()}
 
     def _finger_qpos_adr(self) -> tuple[np.ndarray, np.ndarray]:
-        joints = actuator_joints(self.model, self.arm.gripper_actuator_id) if self.arm.gripper_actuator_id >= 0 else []
-        joints = joints[:2]
+        """qpos and qvel addresses of the first two finger joints, in the gripper actuators' order."""
+        joints = list(dict.fromkeys(j for a in self.controller.gripper_ids for j in actuator_joints(self.model, a)))[:2]
         return self.model.jnt_qposadr[joints], self.model.jnt_dofadr[joints]
 
     def _observe(self) -> None:
@@ -160,7 +162,10 @@ class TeleopEnv:
         eef = obs["robot0_eef_pos"]
         eef[:] = data.site_xpos[arm.tcp_site_id]
         quat = self._quat
-        mujoco.mju_mat2Quat(quat, data.site_xmat[arm.tcp_site_id])
+        if self._eef_body >= 0:  # robosuite 1.5.2: the eef body's quaternion, not the site's
+            quat[:] = data.xquat[self._eef_body]
+        else:
+            mujoco.mju_mat2Quat(quat, data.site_xmat[arm.tcp_site_id])
         obs["robot0_eef_quat"][:3] = quat[1:]
         obs["robot0_eef_quat"][3] = quat[0]
         qadr, vadr = self._finger_adr

@@ -15,13 +15,8 @@
       <!-- Fixed inertia (a 42 mm cube at 1000 kg/m^3), so drawing a new size per episode leaves the
            dynamics model unchanged apart from the box itself. -->
       <inertial pos="0 0 0" mass="0.0741" diaginertia="2.18e-05 2.18e-05 2.18e-05"/>
-      <geom name="cube_g0" class="object" size="0.021 0.021 0.021" material="cube_red"/>
+      <geom name="cube_g0" class="object" size="0.021 0.021 0.021"/>
+      <geom name="cube_g0_vis" class="object_visual" size="0.021 0.021 0.021" material="cube_red"/>
     </body>
   </worldbody>
-
-  <keyframe>
-    <key name="home"
-         qpos="0 0.19635 0 -2.61799 0 2.94159 0.785398 0.04 0.04  0 0 0.821 1 0 0 0"
-         ctrl="0 0.19635 0 -2.61799 0 2.94159 0.785398 0.04"/>
-  </keyframe>
 </mujoco>

@@ -2,6 +2,7 @@
   What Lift and Stack share: physics options, floor, lights, the table, the robot's pedestal and
   the mount where the Panda is attached with the prefix "robot0_" (each scene declares
   the <model> asset itself: MuJoCo resolves a <model> file inside an include wrongly), and robosuite's four cameras.
+  mjteleop.sim.bundled attaches the gripper at robot0_right_hand and adds the home keyframe.
 -->
 <mujoco>
   <compiler angle="radian" autolimits="true"/>
@@ -15,8 +16,15 @@
   </visual>
 
   <default>
+    <!-- As in robosuite: collision geoms in group 0 (transparent here), what is seen in group 1. -->
     <default class="object">
-      <geom type="box" condim="4" friction="1 0.005 0.0001" density="1000" solref="0.01 1"/>
+      <geom type="box" condim="4" friction="1 0.005 0.0001" density="1000" solref="0.01 1" group="0" rgba="0.5 0.5 0.5 0"/>
+    </default>
+    <default class="object_visual">
+      <geom type="box" contype="0" conaffinity="0" density="0" group="1"/>
+    </default>
+    <default class="scene_visual">
+      <geom contype="0" conaffinity="0" group="1"/>
     </default>
   </default>
 
@@ -33,20 +41,21 @@
   <worldbody>
     <light name="key" pos="1 1 3.5" dir="-0.3 -0.3 -1" directional="true" castshadow="true" diffuse="0.6 0.6 0.6"/>
     <light name="fill" pos="-2 -1 3" dir="0.5 0.3 -1" directional="true" castshadow="false" diffuse="0.3 0.3 0.3"/>
-    <geom name="floor" type="plane" size="3 3 0.05" material="floor_mat"/>
+    <geom name="floor" type="plane" size="3 3 0.05" material="floor_mat" group="1"/>
 
     <body name="table" pos="0 0 0.8">
       <geom name="table_collision" type="box" size="0.4 0.4 0.025" pos="0 0 -0.025"
-            friction="1 0.005 0.0001" material="table_mat"/>
-      <geom name="table_leg1" type="cylinder" size="0.025 0.3875" pos="0.35 0.35 -0.4375" material="leg_mat" contype="0" conaffinity="0"/>
-      <geom name="table_leg2" type="cylinder" size="0.025 0.3875" pos="-0.35 0.35 -0.4375" material="leg_mat" contype="0" conaffinity="0"/>
-      <geom name="table_leg3" type="cylinder" size="0.025 0.3875" pos="0.35 -0.35 -0.4375" material="leg_mat" contype="0" conaffinity="0"/>
-      <geom name="table_leg4" type="cylinder" size="0.025 0.3875" pos="-0.35 -0.35 -0.4375" material="leg_mat" contype="0" conaffinity="0"/>
+            friction="1 0.005 0.0001" group="0" rgba="0.5 0.5 0.5 0"/>
+      <geom name="table_visual" class="scene_visual" type="box" size="0.4 0.4 0.025" pos="0 0 -0.025" material="table_mat"/>
+      <geom name="table_leg1" type="cylinder" size="0.025 0.3875" pos="0.35 0.35 -0.4375" class="scene_visual" material="leg_mat"/>
+      <geom name="table_leg2" type="cylinder" size="0.025 0.3875" pos="-0.35 0.35 -0.4375" class="scene_visual" material="leg_mat"/>
+      <geom name="table_leg3" type="cylinder" size="0.025 0.3875" pos="0.35 -0.35 -0.4375" class="scene_visual" material="leg_mat"/>
+      <geom name="table_leg4" type="cylinder" size="0.025 0.3875" pos="-0.35 -0.35 -0.4375" class="scene_visual" material="leg_mat"/>
       <site name="table_top" pos="0 0 0" size="0.001" rgba="0 0 0 0"/>
     </body>
 
-    <geom name="robot0_pedestal" type="cylinder" size="0.1 0.456" pos="-0.6 0 0.456" material="leg_mat"
-          contype="0" conaffinity="0"/>
+    <geom name="fixed_mount0_pedestal_vis" class="scene_visual" type="cylinder" size="0.1 0.456" pos="-0.6 0 0.456"
+          material="leg_mat"/>
     <body name="robot0_base" pos="-0.56 0 0.912">
       <attach model="panda" body="link0" prefix="robot0_"/>
     </body>

@@ -12,17 +12,13 @@
   <worldbody>
     <body name="cubeA_main" pos="0 -0.06 0.82">
       <freejoint name="cubeA_joint0"/>
-      <geom name="cubeA_g0" class="object" size="0.02 0.02 0.02" material="cube_red"/>
+      <geom name="cubeA_g0" class="object" size="0.02 0.02 0.02"/>
+      <geom name="cubeA_g0_vis" class="object_visual" size="0.02 0.02 0.02" material="cube_red"/>
     </body>
     <body name="cubeB_main" pos="0 0.06 0.825">
       <freejoint name="cubeB_joint0"/>
-      <geom name="cubeB_g0" class="object" size="0.025 0.025 0.025" material="cube_green"/>
+      <geom name="cubeB_g0" class="object" size="0.025 0.025 0.025"/>
+      <geom name="cubeB_g0_vis" class="object_visual" size="0.025 0.025 0.025" material="cube_green"/>
     </body>
   </worldbody>
-
-  <keyframe>
-    <key name="home"
-         qpos="0 0.19635 0 -2.61799 0 2.94159 0.785398 0.04 0.04  0 -0.06 0.82 1 0 0 0  0 0.06 0.825 1 0 0 0"
-         ctrl="0 0.19635 0 -2.61799 0 2.94159 0.785398 0.04"/>
-  </keyframe>
 </mujoco>

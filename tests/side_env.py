@@ -165,3 +165,6 @@ def _sha256(path: Path) -> str:
 # -- the pinned clients and files the tests use -------------------------------------------------
 GYM_HIL = PinnedFile("gym-hil", "0.1.14", "9a2799d47a4561e0b0bb8d37fb3d84934657240be328d13991ea06758726533d")
 GENESIS_WORLD = PinnedFile("genesis-world", "1.4.5", "7ce8fcc8b0af9a87907e550b5f373b27af3f6ca622e843ce12dc51e8a93a03fd")
+# Older MuJoCo releases, to check that recorded model_files compile where robosuite runs (3.3 .. 3.9).
+MUJOCO_33 = SideEnv("mujoco33", (("mujoco==3.3.0", "numpy<2.3"),))
+MUJOCO_39 = SideEnv("mujoco39", (("mujoco==3.9.0", "numpy<2.3"),))

@@ -113,11 +113,17 @@ def test_observations_have_robosuite_names_and_values(lift, stack):
                       "cube_quat": 4, "gripper_to_cube_pos": 3, "object": 10}.items():
         assert obs[key].shape == (size,), key
     np.testing.assert_allclose(obs["robot0_joint_pos_cos"], np.cos(obs["robot0_joint_pos"]))
-    np.testing.assert_allclose(obs["gripper_to_cube_pos"], obs["robot0_eef_pos"] - obs["cube_pos"])
-    np.testing.assert_allclose(obs["robot0_gripper_qpos"], [0.04, 0.04], atol=1e-3)
+    # robosuite 1.5.2's conventions: cube - eef; finger_joint2 mirrored (open at -0.04)
+    np.testing.assert_allclose(obs["gripper_to_cube_pos"], obs["cube_pos"] - obs["robot0_eef_pos"])
+    np.testing.assert_allclose(obs["robot0_gripper_qpos"], [0.04, -0.04], atol=1e-3)
     w = np.cos(lift.params["cube_yaw"] / 2)
     assert abs(obs["cube_quat"][3]) == pytest.approx(abs(w))  # xyzw: w last
     np.testing.assert_array_equal(obs["object"], np.r_[obs["cube_pos"], obs["cube_quat"], obs["gripper_to_cube_pos"]])
     sobs = stack.reset(0)
     assert sobs["object"].shape == (23,)
-    np.testing.assert_allclose(sobs["cubeA_to_cubeB"], sobs["cubeA_pos"] - sobs["cubeB_pos"])
+    np.testing.assert_allclose(sobs["cubeA_to_cubeB"], sobs["cubeB_pos"] - sobs["cubeA_pos"])
+    np.testing.assert_allclose(sobs["gripper_to_cubeA"], sobs["cubeA_pos"] - sobs["robot0_eef_pos"])
+    np.testing.assert_allclose(sobs["gripper_to_cubeB"], sobs["cubeB_pos"] - sobs["robot0_eef_pos"])
+    # robosuite's order of the object modality
+    np.testing.assert_array_equal(sobs["object"], np.concatenate([sobs[k] for k in (
+        "cubeA_pos", "cubeA_quat", "cubeB_pos", "cubeB_quat", "cubeA_to_cubeB", "gripper_to_cubeA", "gripper_to_cubeB")]))

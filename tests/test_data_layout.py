@@ -30,10 +30,21 @@ def test_data_group_has_robosuites_attributes(lift_file):
         assert re.fullmatch(r"\d{1,2}:\d{1,2}:\d{1,2}", attrs["time"])
         assert attrs["repository_version"] == "0.1.0"
         assert attrs["env"] == "Lift"
+        # exactly what robosuite.make(**env_info) takes: robosuite's Lift, its Panda, its default controller
         env_info = json.loads(attrs["env_info"])
-        assert {"env_name", "robots", "controller_configs"} <= set(env_info)
-        assert env_info["env_name"] == "Lift"
-        assert env_info["controller_configs"]["output_max"] == [0.05] * 3 + [0.5] * 3
+        assert set(env_info) == {"env_name", "robots", "controller_configs"}
+        assert env_info["env_name"] == "Lift" and env_info["robots"] == ["Panda"]
+        controller = env_info["controller_configs"]
+        assert controller["type"] == "BASIC" and set(controller["body_parts"]) == {"right"}
+        arm = controller["body_parts"]["right"]
+        assert arm["type"] == "OSC_POSE" and arm["input_type"] == "delta" and arm["input_ref_frame"] == "base"
+        assert arm["output_max"] == [0.05] * 3 + [0.5] * 3 and arm["output_min"] == [-0.05] * 3 + [-0.5] * 3
+        assert (arm["input_max"], arm["input_min"], arm["kp"], arm["gripper"]) == (1, -1, 150, {"type": "GRIP"})
+        # mjteleop's own settings, in their own attribute
+        settings = json.loads(attrs["mjteleop"])
+        assert settings["task"] == "lift" and settings["control_freq"] == 20.0
+        assert settings["robot"]["tcp_site"] == "gripper0_right_grip_site"
+        assert {"ik_settings", "leash", "controller"} <= set(settings)
 
 
 def test_each_demo_has_model_file_states_and_actions(lift_file):
@@ -97,7 +108,7 @@ def test_observations_use_robosuites_low_dim_keys(lift_file):
             np.testing.assert_allclose(np.linalg.norm(quat, axis=1), 1.0, atol=1e-9)
             obs = {k: demo["obs"][k][()] for k in LIFT_LOW_DIM}
             np.testing.assert_array_equal(obs["object"], np.hstack([obs["cube_pos"], obs["cube_quat"], obs["gripper_to_cube_pos"]]))
-            np.testing.assert_allclose(obs["gripper_to_cube_pos"], obs["robot0_eef_pos"] - obs["cube_pos"], atol=1e-12)
+            np.testing.assert_allclose(obs["gripper_to_cube_pos"], obs["cube_pos"] - obs["robot0_eef_pos"], atol=1e-12)  # robosuite 1.5
             np.testing.assert_allclose(obs["robot0_joint_pos_cos"], np.cos(obs["robot0_joint_pos"]), atol=1e-12)
             # the cube ends lifted: more than 4 cm above the 0.8 m table top, with its centre at half size
             assert obs["cube_pos"][-1, 2] > 0.8 + 0.04 and demo["next_obs/cube_pos"][-1, 2] > 0.84
@@ -124,6 +135,9 @@ def test_robomimic_requirements(lift_file):
         env_args = json.loads(data.attrs["env_args"])
         assert set(env_args) == {"env_name", "type", "env_kwargs"}
         assert env_args["env_name"] == "Lift" and env_args["type"] == 1 and isinstance(env_args["env_kwargs"], dict)
+        kwargs = env_args["env_kwargs"]
+        assert kwargs["robots"] == ["Panda"] and kwargs["controller_configs"]["body_parts"]["right"]["type"] == "OSC_POSE"
+        assert kwargs["control_freq"] == 20.0 and kwargs["horizon"] == 1000
         names = sorted(data.keys(), key=lambda k: int(k[5:]))  # robomimic's own sort
         assert data.attrs["total"] == sum(int(data[n].attrs["num_samples"]) for n in names)
         for key in ("train", "valid"):

@@ -60,7 +60,7 @@ def test_a_changed_action_shows_up_as_divergence(twenty, tmp_path, capsys):
     path = tmp_path / "edited.hdf5"
     shutil.copy(twenty, path)
     with h5py.File(path, "a") as f:
-        f["data/demo_3/actions"][4, 0] += 0.5  # 2.5 cm more in x at step 4
+        f["data/demo_3/actions"][4, 0] += 0.1  # 5 mm more in x at step 4 (2.5 cm knocks the cube over)
     assert main(["replay", str(path), "--demo", "demo_3", "--render", "none"]) == 0
     divergence = _last_divergence(capsys.readouterr().out)
     assert 1e-4 < divergence < 1.0

@@ -4,6 +4,7 @@
 
     /data                  attrs date, time, repository_version, env, env_info   (robosuite)
                                  env_args, total                                 (robomimic)
+                                 mjteleop (JSON: what rebuilds the recording controller)
     /data/demo_<k>         attrs model_file, num_samples                         (robosuite, robomimic)
                                  success, seed, task_params, device, ended_by, wall_time,
                                  mujoco_version, mjteleop_version                (mjteleop)
@@ -39,9 +40,9 @@ MASK = "mask"
 DEMO_PREFIX = "demo_"
 ACTION_DIM = 7
 VALID_EVERY = 10  # demo_<k> with k % 10 == 0 goes to mask/valid (robomimic's default 10 % split)
-ROBOSUITE_ENV_TYPE = 1  # robomimic's EnvType.ROBOSUITE_TYPE
 IMAGE_SUFFIX = "_image"
 HEADER_ATTRS = ("date", "time", "repository_version", "env", "env_info")
+SETTINGS_ATTR = "mjteleop"  # mjteleop's own settings; files before it kept them in env_info["mjteleop"]
 _DEMO_NAME = re.compile(r"demo_(\d+)")
 
 # The elementary mjtState flags inside INTEGRATION, by name: their integer values moved in MuJoCo 4.
@@ -232,14 +233,28 @@ def read_json_attr(f: h5py.File, key: str) -> dict[str, Any]:
         raise DataError(f"{f.filename}: {DATA} attribute {key} is not JSON ({exc.msg})") from exc
 
 
+def read_settings(f: h5py.File) -> dict[str, Any] | None:
+    """mjteleop's recording settings (task, robot, control rate, IK, leash), or None for other tools' files.
+
+    Files of mjteleop 0.x before the ``mjteleop`` attribute kept them inside ``env_info``.
+    """
+    attrs = f[DATA].attrs
+    if SETTINGS_ATTR in attrs:
+        return read_json_attr(f, SETTINGS_ATTR)
+    if "env_info" in attrs:
+        return read_json_attr(f, "env_info").get(SETTINGS_ATTR)
+    return None
+
+
 # -- writing ----------------------------------------------------------------------------------
 @dataclass
 class Header:
     """The file-level attributes every demonstration of one file shares."""
 
     env: str  # robosuite's task name, e.g. "Lift"
-    env_info: dict[str, Any]  # robosuite: env_name, robots, controller_configs (+ mjteleop's settings)
+    env_info: dict[str, Any]  # robosuite: env_name, robots, controller_configs (what robosuite.make takes)
     env_args: dict[str, Any]  # robomimic: env_name, type, env_kwargs
+    settings: dict[str, Any]  # mjteleop: what rebuilds the recording controller (data.attrs["mjteleop"])
     repository_version: str
 
     def write(self, f: h5py.File, date: str, time: str) -> None:
@@ -251,6 +266,7 @@ class Header:
         data.attrs["env"] = self.env
         data.attrs["env_info"] = json.dumps(self.env_info)
         data.attrs["env_args"] = json.dumps(self.env_args)
+        data.attrs[SETTINGS_ATTR] = json.dumps(self.settings)
         data.attrs["total"] = 0
 
     def check(self, f: h5py.File) -> None:
@@ -262,8 +278,13 @@ class Header:
             raise DataError(f"{path}: {DATA} lacks the attribute(s) {', '.join(missing)}")
         if attr_text(data.attrs["env"]) != self.env:
             raise DataError(f"{path} holds {attr_text(data.attrs['env'])} demonstrations, not {self.env}")
-        stored = {**read_json_attr(f, "env_info"), **read_json_attr(f, "env_args").get("env_kwargs", {})}
-        wanted = json.loads(json.dumps({**self.env_info, **self.env_args["env_kwargs"]}))  # as stored: tuples are lists
+        if SETTINGS_ATTR not in data.attrs:
+            raise DataError(f"{path} was recorded by an older mjteleop (its settings are in env_info), "
+                            "whose model and observations differ")
+        stored = {**read_json_attr(f, SETTINGS_ATTR), **read_json_attr(f, "env_info"),
+                  **read_json_attr(f, "env_args").get("env_kwargs", {})}
+        # as stored: tuples are lists
+        wanted = json.loads(json.dumps({**self.settings, **self.env_info, **self.env_args["env_kwargs"]}))
         differing = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
         if differing:
             raise DataError(f"{path} was recorded with other settings ({', '.join(differing)} differ)")

@@ -21,7 +21,6 @@ from mjteleop.data.images import CameraRenderer, image_key
 from mjteleop.data.layout import (
     ACTION_DIM,
     DATA,
-    ROBOSUITE_ENV_TYPE,
     STATE_FLAGS,
     DataError,
     Header,
@@ -35,6 +34,7 @@ from mjteleop.data.layout import (
 )
 from mjteleop.env import TeleopEnv
 from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
+from mjteleop.robosuite import env_info as robosuite_env
 from mjteleop.session import EpisodeResult
 from mjteleop.tasks import TASKS
 
@@ -50,7 +50,11 @@ def camera_kwargs(cameras: Sequence[str], size: int) -> dict[str, Any]:
 
 
 def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 84) -> Header:
-    """What a file of ``env``'s demonstrations says about how they were made."""
+    """What a file of ``env``'s demonstrations says about how they were made.
+
+    ``env_info`` and ``env_args`` name robosuite's own environment and controller, so its playback
+    and robomimic's rollouts rebuild them; mjteleop's own settings go to ``data.attrs["mjteleop"]``.
+    """
     task = next(key for key, cls in TASKS.items() if type(env.task) is cls)
     control_freq = 1.0 / env.control_dt
     controller = {
@@ -61,31 +65,16 @@ def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 8
         "output_max": [MAX_STEP_TRANSLATION] * 3 + [MAX_STEP_ROTATION] * 3,
         "output_min": [-MAX_STEP_TRANSLATION] * 3 + [-MAX_STEP_ROTATION] * 3,
     }
-    robots = [env.robot.name]
-    env_info = {
-        "env_name": env.task.name,
-        "robots": robots,
-        "controller_configs": controller,
-        "mjteleop": {  # what replay needs to rebuild the same controller
-            "task": task,
-            "robot": asdict(env.robot),
-            "control_freq": control_freq,
-            "ik_settings": asdict(env.ik.solver.settings),
-            "leash": asdict(env.ik.target.leash),
-        },
-    }
-    env_kwargs = {
-        "robots": robots,
-        "controller_configs": controller,
+    settings = {  # what replay needs to rebuild the same controller
+        "task": task,
+        "robot": asdict(env.robot),
         "control_freq": control_freq,
-        "horizon": env.task.horizon,
-        "reward_shaping": True,
-        "ignore_done": True,
-        "use_object_obs": True,
-        **camera_kwargs(cameras, image_size),
+        "controller": controller,
+        "ik_settings": asdict(env.ik.solver.settings),
+        "leash": asdict(env.ik.target.leash),
     }
-    env_args = {"env_name": env.task.name, "type": ROBOSUITE_ENV_TYPE, "env_kwargs": env_kwargs}
-    return Header(env.task.name, env_info, env_args, package_version())
+    env_args = robosuite_env.env_args(env.task.name, control_freq, env.task.horizon, camera_kwargs(cameras, image_size))
+    return Header(env.task.name, robosuite_env.env_info(env.task.name), env_args, settings, package_version())
 
 
 class _EpisodeBuffer:

@@ -29,6 +29,7 @@ from mjteleop.data.layout import (
     open_file,
     read_demo,
     read_json_attr,
+    read_settings,
 )
 from mjteleop.display.video import VideoWriter
 from mjteleop.env import TeleopEnv
@@ -205,7 +206,7 @@ def _control_freq(f: h5py.File) -> float:
 
 def controller_settings(f: h5py.File, demo: Demo) -> dict:
     """What rebuilds the environment that recorded ``demo``; files not made by mjteleop have none."""
-    settings = read_json_attr(f, "env_info").get("mjteleop")
+    settings = read_settings(f)
     if settings is None or demo.task_params is None:
         raise DataError(
             f"{f.filename}: {DATA}/{demo.name} was not recorded by mjteleop (no controller settings or task_params); "

@@ -58,6 +58,18 @@ def _require_actuators(model: mujoco.MjModel, arm: Arm) -> None:
         raise ActuationError(f"joints without an actuator: {', '.join(missing)}")
 
 
+def gripper_ends(model: mujoco.MjModel, actuators: Sequence[int] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (open, closed) ctrl of each gripper actuator: open is the end of its ctrl range farther from 0.
+
+    So [0, 0.04] opens at 0.04, robosuite's second Panda finger [-0.04, 0] at -0.04 and
+    Menagerie's [0, 255] at 255; a range symmetric about 0 opens at its top.
+    """
+    ids = np.asarray(actuators, dtype=int)
+    low, high = model.actuator_ctrlrange[ids, 0], model.actuator_ctrlrange[ids, 1]
+    opens_low = np.abs(low) > np.abs(high)
+    return np.where(opens_low, low, high), np.where(opens_low, high, low)
+
+
 @dataclass(frozen=True)
 class PDGains:
     """Joint-space PD stiffness as a natural frequency and damping ratio, scaled by each joint's inertia."""
@@ -104,8 +116,7 @@ class JointDriver(abc.ABC):
         if gripper_actuators is None:
             gripper_actuators = [arm.gripper_actuator_id] if arm.gripper_actuator_id >= 0 else []
         self.gripper_ids = np.array(gripper_actuators, dtype=int)
-        self._gripper_low = model.actuator_ctrlrange[self.gripper_ids, 0].copy()
-        self._gripper_high = model.actuator_ctrlrange[self.gripper_ids, 1].copy()
+        self._gripper_open, self._gripper_closed = gripper_ends(model, self.gripper_ids)
         self._fresh_forces = self.state_dependent and model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
@@ -118,11 +129,11 @@ class JointDriver(abc.ABC):
         self.set_gripper(gripper)
 
     def set_gripper(self, command: float) -> None:
-        """-1 opens fully (top of the ctrl range), +1 closes fully (bottom)."""
+        """-1 opens fully, +1 closes fully (see :func:`gripper_ends`)."""
         if self.gripper_ids.size == 0:
             return
-        low, high = self._gripper_low, self._gripper_high
-        self.data.ctrl[self.gripper_ids] = high - (min(max(command, -1.0), 1.0) + 1.0) * 0.5 * (high - low)
+        opened, closed = self._gripper_open, self._gripper_closed
+        self.data.ctrl[self.gripper_ids] = opened + (min(max(command, -1.0), 1.0) + 1.0) * 0.5 * (closed - opened)
 
     def begin(self, targets: np.ndarray) -> None:
         """Start this control step's ramp from the previous targets to ``targets``."""

@@ -30,5 +30,6 @@ def hand_geoms(model: mujoco.MjModel, arm: Arm) -> list[str]:
     ]
 
 
-# The bundled Panda (models/panda.xml) as the scenes attach it, with Franka's velocity limits.
-PANDA = Robot("panda", "robot0_tcp", velocity_limits=(2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61))
+# The bundled Panda (models/panda.xml with panda_gripper.xml) as the scenes attach it, with Franka's
+# velocity limits; its end effector is robosuite's grip site, so actions mean what OSC_POSE deltas mean.
+PANDA = Robot("panda", "gripper0_right_grip_site", velocity_limits=(2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61))

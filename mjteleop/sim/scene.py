@@ -8,6 +8,7 @@ from pathlib import Path
 import mujoco
 
 from mjteleop.errors import MjteleopError
+from mjteleop.robosuite.model_file import mujoco3_xml
 
 
 class SceneError(MjteleopError):
@@ -18,9 +19,9 @@ class SceneError(MjteleopError):
 class Scene:
     """MjSpec, MjModel and MjData of one scene.
 
-    The model is compiled from the spec's own XML (a round trip through ``spec.to_xml()``), so
-    ``to_xml()`` of this scene compiles to exactly the model that is simulated: that is what makes
-    replay from a stored ``model_file`` bit-exact.
+    The model is compiled from the spec's own XML (a round trip through ``spec.to_xml()``, written
+    so that MuJoCo 3.3 .. 3.9 compile it too), so ``to_xml()`` of this scene compiles to exactly the
+    model that is simulated: that is what makes replay from a stored ``model_file`` bit-exact.
     """
 
     spec: mujoco.MjSpec
@@ -31,7 +32,7 @@ class Scene:
     def from_spec(cls, spec: mujoco.MjSpec) -> Scene:
         """Compile ``spec`` through its canonical XML."""
         try:
-            canonical = mujoco.MjSpec.from_string(spec.to_xml())
+            canonical = mujoco.MjSpec.from_string(mujoco3_xml(spec.to_xml()))
             model = canonical.compile()
         except ValueError as exc:
             raise SceneError(str(exc).splitlines()[0]) from exc
@@ -56,5 +57,5 @@ class Scene:
         return cls.from_spec(spec)
 
     def to_xml(self) -> str:
-        """The whole scene as one self-contained MJCF string."""
-        return self.spec.to_xml()
+        """The whole scene as one self-contained MJCF string (MuJoCo 3.3 and later compile it)."""
+        return mujoco3_xml(self.spec.to_xml())

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import mujoco
 import numpy as np
 
@@ -21,8 +23,8 @@ class Lift(Task):
     scene = "lift"
     object_keys = ("cube_pos", "cube_quat", "gripper_to_cube_pos")
 
-    def __init__(self, model: mujoco.MjModel, arm: Arm) -> None:
-        super().__init__(model, arm)
+    def __init__(self, model: mujoco.MjModel, arm: Arm, gripper_actuators: Sequence[int] = ()) -> None:
+        super().__init__(model, arm, gripper_actuators)
         self.cube = FreeObject(model, "cube_main", "cube_g0")
 
     def _shapes(self) -> dict[str, int]:
@@ -37,7 +39,8 @@ class Lift(Task):
         self.cube.resize_box(model, np.asarray(params["cube_half_size"]))
 
     def write_spec(self, spec: mujoco.MjSpec, params: TaskParams) -> None:
-        spec.geom("cube_g0").size = params["cube_half_size"]
+        for name in ("cube_g0", "cube_g0_vis"):
+            spec.geom(name).size = params["cube_half_size"]
 
     def place(self, data: mujoco.MjData, params: TaskParams) -> None:
         x, y = params["cube_xy"]
@@ -64,4 +67,4 @@ class Lift(Task):
     def _observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
         obs["cube_pos"][:] = self.cube.position(data)
         xyzw(self.cube.quat(data), obs["cube_quat"])
-        np.subtract(eef_pos, obs["cube_pos"], out=obs["gripper_to_cube_pos"])
+        np.subtract(obs["cube_pos"], eef_pos, out=obs["gripper_to_cube_pos"])  # robosuite 1.5: cube - eef

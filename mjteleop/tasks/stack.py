@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import mujoco
 import numpy as np
 
@@ -18,10 +20,11 @@ class Stack(Task):
 
     name = "Stack"
     scene = "stack"
-    object_keys = ("cubeA_pos", "cubeA_quat", "cubeB_pos", "cubeB_quat", "gripper_to_cubeA", "gripper_to_cubeB", "cubeA_to_cubeB")
+    # robosuite's order of the "object" modality
+    object_keys = ("cubeA_pos", "cubeA_quat", "cubeB_pos", "cubeB_quat", "cubeA_to_cubeB", "gripper_to_cubeA", "gripper_to_cubeB")
 
-    def __init__(self, model: mujoco.MjModel, arm: Arm) -> None:
-        super().__init__(model, arm)
+    def __init__(self, model: mujoco.MjModel, arm: Arm, gripper_actuators: Sequence[int] = ()) -> None:
+        super().__init__(model, arm, gripper_actuators)
         self.cube_a = FreeObject(model, "cubeA_main", "cubeA_g0")
         self.cube_b = FreeObject(model, "cubeB_main", "cubeB_g0")
 
@@ -76,6 +79,7 @@ class Stack(Task):
         obs["cubeB_pos"][:] = self.cube_b.position(data)
         xyzw(self.cube_a.quat(data), obs["cubeA_quat"])
         xyzw(self.cube_b.quat(data), obs["cubeB_quat"])
-        np.subtract(eef_pos, obs["cubeA_pos"], out=obs["gripper_to_cubeA"])
-        np.subtract(eef_pos, obs["cubeB_pos"], out=obs["gripper_to_cubeB"])
-        np.subtract(obs["cubeA_pos"], obs["cubeB_pos"], out=obs["cubeA_to_cubeB"])
+        # robosuite 1.5: cube - eef and cubeB - cubeA
+        np.subtract(obs["cubeA_pos"], eef_pos, out=obs["gripper_to_cubeA"])
+        np.subtract(obs["cubeB_pos"], eef_pos, out=obs["gripper_to_cubeB"])
+        np.subtract(obs["cubeB_pos"], obs["cubeA_pos"], out=obs["cubeA_to_cubeB"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import mujoco
@@ -50,27 +51,29 @@ class FreeObject:
         return data.xquat[self.body_id]
 
     def resize_box(self, model: mujoco.MjModel, half_sizes: np.ndarray) -> None:
-        """Set the box's half sizes in place, with the bounds collision detection derives from them.
+        """Set the box's half sizes in place (its visual twin's too), with the bounds collision detection derives from them.
 
-        The box must be the body's only geom, centred on it. Size-derived constants such as
-        ``dof_length`` are refreshed by ``mj_setConst``, which the environment runs after this.
+        The body holds boxes centred on it: the collision geom and its visual twin. Size-derived
+        constants such as ``dof_length`` are refreshed by ``mj_setConst``, which the environment
+        runs after this.
         """
-        size = model.geom_size[self.geom_id]
-        size[:] = half_sizes
-        model.geom_rbound[self.geom_id] = np.sqrt(size[0] * size[0] + size[1] * size[1] + size[2] * size[2])
-        model.geom_aabb[self.geom_id, 3:] = size
-        model.bvh_aabb[model.body_bvhadr[self.body_id], 3:] = size
+        for geom in np.flatnonzero(model.geom_bodyid == self.body_id):
+            size = model.geom_size[geom]
+            size[:] = half_sizes
+            model.geom_rbound[geom] = np.sqrt(size[0] * size[0] + size[1] * size[1] + size[2] * size[2])
+            model.geom_aabb[geom, 3:] = size
+        model.bvh_aabb[model.body_bvhadr[self.body_id], 3:] = half_sizes
 
 
 class Gripper:
     """Which geoms belong to each finger, for robosuite's grasp test (every finger touches)."""
 
-    def __init__(self, model: mujoco.MjModel, arm: Arm) -> None:
+    def __init__(self, model: mujoco.MjModel, actuators: Sequence[int]) -> None:
         self.fingers: list[np.ndarray] = []
-        if arm.gripper_actuator_id >= 0:
-            for joint in actuator_joints(model, arm.gripper_actuator_id):
-                body = model.jnt_bodyid[joint]
-                self.fingers.append(np.flatnonzero(model.geom_bodyid == body))
+        joints = dict.fromkeys(j for a in actuators for j in actuator_joints(model, a))
+        for joint in joints:
+            body = model.jnt_bodyid[joint]
+            self.fingers.append(np.flatnonzero(model.geom_bodyid == body))
 
     def grasping(self, data: mujoco.MjData, geom_id: int) -> bool:
         """True when every finger has a contact with ``geom_id``."""
@@ -91,9 +94,9 @@ class Task(abc.ABC):
     table_height: ClassVar[float] = 0.8
     object_keys: ClassVar[tuple[str, ...]]  # observation keys concatenated into "object"
 
-    def __init__(self, model: mujoco.MjModel, arm: Arm) -> None:
+    def __init__(self, model: mujoco.MjModel, arm: Arm, gripper_actuators: Sequence[int] = ()) -> None:
         self.arm = arm
-        self.gripper = Gripper(model, arm)
+        self.gripper = Gripper(model, gripper_actuators)
 
     @abc.abstractmethod
     def sample(self, rng: np.random.Generator) -> TaskParams:

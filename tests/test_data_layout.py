@@ -133,7 +133,7 @@ def test_robomimic_requirements(lift_file):
     with h5py.File(lift_file, "r") as f:
         data = f["data"]
         env_args = json.loads(data.attrs["env_args"])
-        assert set(env_args) == {"env_name", "type", "env_kwargs"}
+        assert set(env_args) == {"env_name", "env_version", "type", "env_kwargs"} and env_args["env_version"] == "1.5.2"
         assert env_args["env_name"] == "Lift" and env_args["type"] == 1 and isinstance(env_args["env_kwargs"], dict)
         kwargs = env_args["env_kwargs"]
         assert kwargs["robots"] == ["Panda"] and kwargs["controller_configs"]["body_parts"]["right"]["type"] == "OSC_POSE"

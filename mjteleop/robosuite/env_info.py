@@ -15,6 +15,7 @@ from typing import Any
 
 ROBOT = "Panda"  # robosuite's name of the bundled Panda
 ROBOSUITE_ENV_TYPE = 1  # robomimic's EnvType.ROBOSUITE_TYPE
+ROBOSUITE_VERSION = "1.5.2"  # the robosuite whose environments and controller these describe
 
 # robosuite 1.5.2's load_composite_controller_config(controller=None, robot="Panda"), as its collector stores it.
 PANDA_CONTROLLER: dict[str, Any] = {
@@ -61,4 +62,4 @@ def env_args(env_name: str, control_freq: float, horizon: int, camera_kwargs: di
         "use_object_obs": True,
         **camera_kwargs,
     }
-    return {"env_name": env_name, "type": ROBOSUITE_ENV_TYPE, "env_kwargs": kwargs}
+    return {"env_name": env_name, "env_version": ROBOSUITE_VERSION, "type": ROBOSUITE_ENV_TYPE, "env_kwargs": kwargs}

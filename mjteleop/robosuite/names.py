@@ -14,6 +14,7 @@ import mujoco
 
 ARM_PREFIX = "robot0_"
 GRIPPER_PREFIX = "gripper0_right_"
+OBJECT_BODY_SUFFIX = "_main"  # robosuite's object bodies: cube_main, cubeA_main, cubeB_main
 MESH_GEOMS = 50  # robosuite's Panda has 50 visual mesh parts, named robot0_g0_vis .. robot0_g49_vis
 MOUNT_GEOMS = ("fixed_mount0_torso_vis", "fixed_mount0_controller_box_col", "fixed_mount0_pedestal_feet_col",
                "fixed_mount0_pedestal_col")
@@ -39,6 +40,9 @@ def _placeholder_site(body: mujoco.MjsBody, name: str, pos=(0.0, 0.0, 0.0), quat
 
 def add_robosuite_names(spec: mujoco.MjSpec) -> None:
     """Add robosuite's names that ``spec`` (a bundled scene with its gripper attached) lacks."""
+    for body in spec.bodies:  # robosuite's objects (cube_main, ...) carry a site at their centre
+        if body.name.endswith(OBJECT_BODY_SUFFIX) and body.name != OBJECT_BODY_SUFFIX:
+            _placeholder_site(body, body.name.removesuffix(OBJECT_BODY_SUFFIX) + "_default_site")
     link0 = spec.body(ARM_PREFIX + "link0")
     for k in range(MESH_GEOMS):
         _placeholder_geom(link0, f"{ARM_PREFIX}g{k}_vis")

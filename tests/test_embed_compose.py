@@ -74,7 +74,7 @@ def test_menagerie_structure_replaces_the_bundled_panda(task):
     assert "robot0_eye_in_hand" in names(mujoco.mjtObj.mjOBJ_CAMERA, model.ncam)
     assert model.neq == 1 and model.ntendon == 1 and model.nkey == 1  # Menagerie's, not the bundled ones
     home = model.key("home")
-    arm = Arm.find(model, PANDA.tcp_site)
+    arm = Arm.find(model, "robot0_tcp")  # composed robots get a robot0_tcp site
     np.testing.assert_allclose(home.qpos[arm.qpos_adr], [0, 0, 0, -1.57079, 0, 1.57079, -0.7853])
     assert home.ctrl[model.actuator("robot0_actuator8").id] == 255.0
     # the TCP sits at the fingertip centre, 0.1034 m along the hand's axis

@@ -110,7 +110,8 @@ def test_the_marker_starts_every_episode_on_the_home_target_and_does_not_collide
         env.data.mocap_pos[body.mocapid[0]] += 0.3  # dragged away in the last episode
         env.reset(seed + 1)
         mocap = body.mocapid[0]
-        assert np.linalg.norm(env.data.mocap_pos[mocap] - env.ik.target.position) < 1e-6
+        # within the 6 significant digits the scene's XML keeps of the body's pose (1.01104 m of 1.0110446)
+        assert np.linalg.norm(env.data.mocap_pos[mocap] - env.ik.target.position) < 1e-5
         assert angle_between(env.data.mocap_quat[mocap], env.ik.target.quat) < 1e-6
 
 
@@ -126,7 +127,8 @@ def test_the_arm_follows_the_dragged_marker_in_absolute_mode(scene_xml):
     env, hand, tape, result = run(scene_xml, path, 100)
 
     tcp = env.obs["robot0_eef_pos"]
-    tcp_quat = np.r_[env.obs["robot0_eef_quat"][3], env.obs["robot0_eef_quat"][:3]]
+    tcp_quat = np.zeros(4)  # the end-effector site's frame (robot0_eef_quat is the flange body's, as in robosuite)
+    mujoco.mju_mat2Quat(tcp_quat, env.data.site_xmat[env.arm.tcp_site_id])
     error_mm = np.linalg.norm(tcp - goal) * 1e3
     error_deg = np.degrees(angle_between(tcp_quat, goal_quat))
     print(f"\nmouse target: TCP {error_mm:.2f} mm and {error_deg:.2f} deg from the released marker")

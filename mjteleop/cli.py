@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from mjteleop.data.recorder import HDF5Recorder
     from mjteleop.env import TeleopEnv
 
+IMAGE_CONVENTIONS = ("upright", "opengl")  # mjteleop.data.layout's, named here so --help imports no HDF5 code
 EXAMPLES = """examples:
   mjteleop lift --device xbox --out demos.hdf5          teleoperate Lift with an Xbox pad, record
   mjteleop stack --device keyboard                      Stack with the keyboard in the viewer
@@ -105,7 +106,7 @@ def _recorder(args: argparse.Namespace, env: TeleopEnv) -> HDF5Recorder | None:
 
     cameras = parse_cameras(args.cameras) if args.cameras else ()
     return HDF5Recorder(args.out, env, device=args.device, keep_failed=args.keep_failed, overwrite=args.overwrite,
-                        cameras=cameras, image_size=args.image_size)
+                        cameras=cameras, image_size=args.image_size, image_convention=args.image_convention)
 
 
 def _positive_int(text: str) -> int:
@@ -162,6 +163,8 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace --out instead of appending to it")
     p.add_argument("--cameras", default=None, metavar="CAM,...", help="also record camera images, e.g. agentview,robot0_eye_in_hand")
     p.add_argument("--image-size", type=_positive_int, default=84, metavar="PX", help="camera image height and width (default 84)")
+    p.add_argument("--image-convention", choices=IMAGE_CONVENTIONS, default=IMAGE_CONVENTIONS[0],
+                   help="store images upright (default) or vertically flipped as robosuite's renderer does (opengl)")
 
 
 def _devices_command(args: argparse.Namespace) -> int:
@@ -223,7 +226,8 @@ def _export_images_command(args: argparse.Namespace) -> int:
     from mjteleop.data.export_images import export_images
     from mjteleop.data.images import parse_cameras
 
-    done = export_images(args.file, parse_cameras(args.cameras), args.image_size, workers=args.workers)
+    done = export_images(args.file, parse_cameras(args.cameras), args.image_size, workers=args.workers,
+                         convention=args.image_convention)
     print(f"added {args.cameras} images ({args.image_size} px) to {done} demos in {args.file}")
     return 0
 
@@ -247,6 +251,8 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p.add_argument("file", metavar="FILE.hdf5")
     p.add_argument("--cameras", required=True, metavar="CAM,...", help="cameras to render, e.g. agentview,robot0_eye_in_hand")
     p.add_argument("--image-size", type=_positive_int, default=84, metavar="PX", help="image height and width (default 84)")
+    p.add_argument("--image-convention", choices=IMAGE_CONVENTIONS, default=None,
+                   help="upright or robosuite's flipped opengl (default: the file's own)")
     p.add_argument("--workers", type=_positive_int, default=1, metavar="N", help="worker processes (default 1)")
 
 

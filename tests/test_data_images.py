@@ -124,3 +124,34 @@ def test_bad_camera_requests_fail_in_one_line(low_dim, tmp_path, capsys, argv, n
 def test_recording_images_keeps_replay_exact(with_images, capsys):
     assert main(["replay", str(with_images), "--render", "none"]) == 0
     assert capsys.readouterr().out.strip().splitlines()[-1] == "max state divergence: 0"
+
+
+def test_opengl_convention_stores_robosuites_flipped_images(with_images, low_dim, tmp_path, capsys):
+    """--image-convention opengl: the same pixels as the upright recording, rows bottom to top, and the file says so."""
+    path = tmp_path / "opengl.hdf5"
+    assert record(path, "--cameras", ",".join(CAMERAS), "--image-size", "84", "--image-convention", "opengl",
+                  episodes=2, seed=2) == 0
+    with h5py.File(path, "r") as f, h5py.File(with_images, "r") as upright:
+        assert f["data"].attrs["image_convention"] == "opengl" and upright["data"].attrs["image_convention"] == "upright"
+        for name in f["data"]:
+            for camera in CAMERAS:
+                key = f"{camera}_image"
+                flipped, straight = f["data"][name]["obs"][key][()], upright["data"][name]["obs"][key][()]
+                assert np.abs(flipped[:, 0].astype(int) - flipped[:, -1].astype(int)).mean() > 1  # not symmetric
+                np.testing.assert_array_equal(flipped, straight[:, ::-1])
+    # export-images in the file's own convention by default, robosuite's on request
+    exported = tmp_path / "exported.hdf5"
+    shutil.copy(low_dim, exported)
+    assert main(["export-images", str(exported), "--cameras", "agentview", "--image-convention", "opengl"]) == 0
+    with h5py.File(exported, "r") as f, h5py.File(path, "r") as live:
+        assert f["data"].attrs["image_convention"] == "opengl"
+        np.testing.assert_array_equal(f["data/demo_1/obs/agentview_image"][()], live["data/demo_1/obs/agentview_image"][()])
+    # appending upright images to an opengl file, or exporting another convention beside kept images, is refused
+    before = fingerprint(exported)
+    capsys.readouterr()
+    assert main(["export-images", str(exported), "--cameras", "robot0_eye_in_hand", "--image-convention", "upright"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "opengl images of agentview" in err and "--image-convention opengl" in err
+    assert fingerprint(exported) == before
+    assert record(path, "--cameras", ",".join(CAMERAS), "--image-size", "84", episodes=1, seed=9) == 2
+    assert "stores opengl images, this session upright ones" in capsys.readouterr().err

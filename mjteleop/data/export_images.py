@@ -22,11 +22,13 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from mjteleop.data.images import CameraError, CameraRenderer, check_cameras, image_key
+from mjteleop.data.images import CameraError, CameraRenderer, check_cameras, check_convention, image_key
 from mjteleop.data.layout import (
     DATA,
+    IMAGE_CONVENTION_ATTR,
     DataError,
     demo_names,
+    image_convention,
     open_file,
     read_demo,
     read_json_attr,
@@ -49,6 +51,7 @@ class _Job:
     actions: np.ndarray
     cameras: tuple[str, ...]
     size: int
+    convention: str
 
 
 def _render(job: _Job) -> dict[str, np.ndarray]:
@@ -56,7 +59,7 @@ def _render(job: _Job) -> dict[str, np.ndarray]:
     env = rebuild_env(job.settings, Scene.from_xml(job.model_file), job.where)
     env.reset_to(job.task_params)
     model, data = env.model, env.data
-    renderer = CameraRenderer(model, job.cameras, job.size, job.size)
+    renderer = CameraRenderer(model, job.cameras, job.size, job.size, convention=job.convention)
     steps = len(job.actions)
     frames = {camera: np.zeros((steps + 1, job.size, job.size, 3), np.uint8) for camera in job.cameras}
     try:
@@ -72,8 +75,9 @@ def _render(job: _Job) -> dict[str, np.ndarray]:
     return frames
 
 
-def _jobs(path: Path, cameras: tuple[str, ...], size: int) -> tuple[list[_Job], list[str], dict[str, Any]]:
-    """Check the whole file and prepare one job per demo; returns (jobs, names, new env_args)."""
+def _jobs(path: Path, cameras: tuple[str, ...], size: int,
+          convention: str | None) -> tuple[list[_Job], list[str], dict[str, Any], str]:
+    """Check the whole file and prepare one job per demo; returns (jobs, names, new env_args, image convention)."""
     with open_file(path) as f:
         names = demo_names(f)
         if not names:
@@ -86,6 +90,13 @@ def _jobs(path: Path, cameras: tuple[str, ...], size: int) -> tuple[list[_Job], 
             raise DataError(
                 f"{path} already has {kwargs.get('camera_heights')} px images of {', '.join(kept)}; "
                 f"export at --image-size {kwargs.get('camera_heights')} or include those cameras"
+            )
+        stored = image_convention(f)
+        convention = check_convention(convention or stored)
+        if kept and convention != stored:
+            raise DataError(
+                f"{path} already has {stored} images of {', '.join(kept)}; "
+                f"export with --image-convention {stored} or include those cameras"
             )
         kwargs.update(camera_kwargs([*kept, *cameras], size))
         jobs = []
@@ -101,11 +112,11 @@ def _jobs(path: Path, cameras: tuple[str, ...], size: int) -> tuple[list[_Job], 
                 raise DataError(f"{where}: {exc}") from exc
             rebuild_env(settings, demo.scene, where)  # fails here, not halfway through the export
             jobs.append(_Job(where, demo.model_file, settings, demo.task_params or {}, demo.physics_state,
-                             demo.state_flags, demo.actions, cameras, size))
-    return jobs, names, env_args
+                             demo.state_flags, demo.actions, cameras, size, convention))
+    return jobs, names, env_args, convention
 
 
-def _write(path: Path, name: str, frames: dict[str, np.ndarray], env_args: dict[str, Any]) -> None:
+def _write(path: Path, name: str, frames: dict[str, np.ndarray], env_args: dict[str, Any], convention: str) -> None:
     """Replace the demo's image observations (and the file's camera settings) in one short open."""
     with h5py.File(path, "a") as f:
         group = f[DATA][name]
@@ -117,21 +128,26 @@ def _write(path: Path, name: str, frames: dict[str, np.ndarray], env_args: dict[
                     del sub[key]
                 sub.create_dataset(key, data=values)
         f[DATA].attrs["env_args"] = json.dumps(env_args)
+        f[DATA].attrs[IMAGE_CONVENTION_ATTR] = convention
 
 
-def export_images(path: str | Path, cameras: Sequence[str], size: int, workers: int = 1, progress: bool = True) -> int:
-    """Add ``obs/<camera>_image`` and ``next_obs/<camera>_image`` to every demo; returns demos done."""
+def export_images(path: str | Path, cameras: Sequence[str], size: int, workers: int = 1, progress: bool = True,
+                  convention: str | None = None) -> int:
+    """Add ``obs/<camera>_image`` and ``next_obs/<camera>_image`` to every demo; returns demos done.
+
+    ``convention`` is "upright" or robosuite's flipped "opengl"; None keeps the file's own.
+    """
     path = Path(path)
     if workers < 1:
         raise DataError(f"--workers must be at least 1, not {workers}")
-    jobs, names, env_args = _jobs(path, tuple(cameras), size)
+    jobs, names, env_args, convention = _jobs(path, tuple(cameras), size, convention)
     context = multiprocessing.get_context("spawn")  # fresh workers: no inherited OpenGL or HDF5 state
     with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
         futures = {pool.submit(_render, job): name for job, name in zip(jobs, names, strict=True)}
         try:
             with tqdm(total=len(jobs), desc="export-images", unit="demo", file=sys.stderr, disable=not progress) as bar:
                 for future in as_completed(futures):
-                    _write(path, futures[future], future.result(), env_args)
+                    _write(path, futures[future], future.result(), env_args, convention)
                     bar.update()
         except BaseException:
             for future in futures:

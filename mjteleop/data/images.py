@@ -5,6 +5,10 @@ pass and the floor reflection dominate a small frame: an 84x84 camera takes ~15 
 ~5 ms without. Observation images are therefore rendered without both, the same way live and in
 ``export-images``, which keeps two cameras well inside a 20 Hz control step next to the viewer.
 Replay videos keep the shadows.
+
+Images are stored upright (row 0 at the top) by default; ``opengl`` stores them the way
+robosuite's renderer returns them, vertically flipped (row 0 at the bottom), so files mixed with
+robosuite-made ones match. The file says which in ``data.attrs["image_convention"]``.
 """
 
 from __future__ import annotations
@@ -17,8 +21,19 @@ import numpy as np
 from mjteleop.data.layout import IMAGE_SUFFIX, DataError
 
 
+UPRIGHT, OPENGL = "upright", "opengl"
+IMAGE_CONVENTIONS = (UPRIGHT, OPENGL)
+
+
 class CameraError(DataError):
     """A camera name or image size the scene cannot render."""
+
+
+def check_convention(convention: str) -> str:
+    """``convention`` if it is one of :data:`IMAGE_CONVENTIONS`."""
+    if convention not in IMAGE_CONVENTIONS:
+        raise CameraError(f"unknown image convention {convention!r}; choose one of: {', '.join(IMAGE_CONVENTIONS)}")
+    return convention
 
 
 def image_key(camera: str) -> str:
@@ -47,9 +62,14 @@ def check_cameras(model: mujoco.MjModel, cameras: Sequence[str], height: int, wi
 
 
 class CameraRenderer:
-    """Renders ``cameras`` of ``model`` at ``height`` x ``width`` pixels, into caller-owned arrays."""
+    """Renders ``cameras`` of ``model`` at ``height`` x ``width`` pixels, into caller-owned arrays.
 
-    def __init__(self, model: mujoco.MjModel, cameras: Sequence[str], height: int, width: int, shadows: bool = False) -> None:
+    ``convention`` ``opengl`` flips each image vertically, as robosuite's renderer returns it.
+    """
+
+    def __init__(self, model: mujoco.MjModel, cameras: Sequence[str], height: int, width: int, shadows: bool = False,
+                 convention: str = UPRIGHT) -> None:
+        self.flip = check_convention(convention) == OPENGL
         self.camera_ids = check_cameras(model, cameras, height, width)
         self.cameras = tuple(cameras)
         try:
@@ -60,6 +80,7 @@ class CameraRenderer:
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(shadows)
         self.shape = (height, width, 3)
+        self._upright = np.zeros(self.shape, np.uint8) if self.flip else None
 
     def frames(self) -> list[np.ndarray]:
         """One output array per camera, for :meth:`render`."""
@@ -67,10 +88,14 @@ class CameraRenderer:
 
     def render(self, data: mujoco.MjData, out: Sequence[np.ndarray]) -> None:
         """Render every camera of the current state of ``data`` into ``out`` (one (H, W, 3) per camera)."""
-        renderer = self._renderer
+        renderer, upright = self._renderer, self._upright
         for camera_id, frame in zip(self.camera_ids, out, strict=True):
             renderer.update_scene(data, camera=camera_id)
-            renderer.render(out=frame)
+            if upright is None:
+                renderer.render(out=frame)
+            else:
+                renderer.render(out=upright)
+                np.copyto(frame, upright[::-1])
 
     def close(self) -> None:
         """Free the OpenGL context."""

@@ -4,7 +4,8 @@
 
     /data                  attrs date, time, repository_version, env, env_info   (robosuite)
                                  env_args, total                                 (robomimic)
-                                 mjteleop (JSON: what rebuilds the recording controller)
+                                 mjteleop (JSON: what rebuilds the recording controller),
+                                 image_convention ("upright" or robosuite's flipped "opengl")
     /data/demo_<k>         attrs model_file, num_samples                         (robosuite, robomimic)
                                  success, seed, task_params, device, ended_by, wall_time,
                                  mujoco_version, mjteleop_version                (mjteleop)
@@ -43,6 +44,9 @@ VALID_EVERY = 10  # demo_<k> with k % 10 == 0 goes to mask/valid (robomimic's de
 IMAGE_SUFFIX = "_image"
 HEADER_ATTRS = ("date", "time", "repository_version", "env", "env_info")
 SETTINGS_ATTR = "mjteleop"  # mjteleop's own settings; files before it kept them in env_info["mjteleop"]
+IMAGE_CONVENTION_ATTR = "image_convention"
+IMAGE_CONVENTIONS = ("upright", "opengl")  # row 0 at the top, or robosuite's renderer's vertically flipped images
+DEFAULT_IMAGE_CONVENTION = IMAGE_CONVENTIONS[0]  # also what files without the attribute hold
 _DEMO_NAME = re.compile(r"demo_(\d+)")
 
 # The elementary mjtState flags inside INTEGRATION, by name: their integer values moved in MuJoCo 4.
@@ -233,6 +237,11 @@ def read_json_attr(f: h5py.File, key: str) -> dict[str, Any]:
         raise DataError(f"{f.filename}: {DATA} attribute {key} is not JSON ({exc.msg})") from exc
 
 
+def image_convention(f: h5py.File) -> str:
+    """How the file's images are stored: "upright" (also for files that do not say) or "opengl"."""
+    return attr_text(f[DATA].attrs.get(IMAGE_CONVENTION_ATTR, DEFAULT_IMAGE_CONVENTION))
+
+
 def read_settings(f: h5py.File) -> dict[str, Any] | None:
     """mjteleop's recording settings (task, robot, control rate, IK, leash), or None for other tools' files.
 
@@ -256,6 +265,7 @@ class Header:
     env_args: dict[str, Any]  # robomimic: env_name, type, env_kwargs
     settings: dict[str, Any]  # mjteleop: what rebuilds the recording controller (data.attrs["mjteleop"])
     repository_version: str
+    image_convention: str = DEFAULT_IMAGE_CONVENTION
 
     def write(self, f: h5py.File, date: str, time: str) -> None:
         """Create /data with these attributes."""
@@ -267,6 +277,7 @@ class Header:
         data.attrs["env_info"] = json.dumps(self.env_info)
         data.attrs["env_args"] = json.dumps(self.env_args)
         data.attrs[SETTINGS_ATTR] = json.dumps(self.settings)
+        data.attrs[IMAGE_CONVENTION_ATTR] = self.image_convention
         data.attrs["total"] = 0
 
     def check(self, f: h5py.File) -> None:
@@ -281,6 +292,9 @@ class Header:
         if SETTINGS_ATTR not in data.attrs:
             raise DataError(f"{path} was recorded by an older mjteleop (its settings are in env_info), "
                             "whose model and observations differ")
+        stored_convention = image_convention(f)
+        if stored_convention != self.image_convention:
+            raise DataError(f"{path} stores {stored_convention} images, this session {self.image_convention} ones")
         stored = {**read_json_attr(f, SETTINGS_ATTR), **read_json_attr(f, "env_info"),
                   **read_json_attr(f, "env_args").get("env_kwargs", {})}
         # as stored: tuples are lists

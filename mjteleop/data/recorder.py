@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from mjteleop.data.atomic import AtomicFile
-from mjteleop.data.images import CameraRenderer, image_key
+from mjteleop.data.images import UPRIGHT, CameraRenderer, check_convention, image_key
 from mjteleop.data.layout import (
     ACTION_DIM,
     DATA,
@@ -49,7 +49,8 @@ def camera_kwargs(cameras: Sequence[str], size: int) -> dict[str, Any]:
     return kwargs
 
 
-def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 84) -> Header:
+def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 84,
+                image_convention: str = UPRIGHT) -> Header:
     """What a file of ``env``'s demonstrations says about how they were made.
 
     ``env_info`` and ``env_args`` name robosuite's own environment and controller, so its playback
@@ -74,13 +75,14 @@ def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 8
         "leash": asdict(env.ik.target.leash),
     }
     env_args = robosuite_env.env_args(env.task.name, control_freq, env.task.horizon, camera_kwargs(cameras, image_size))
-    return Header(env.task.name, robosuite_env.env_info(env.task.name), env_args, settings, package_version())
+    return Header(env.task.name, robosuite_env.env_info(env.task.name), env_args, settings, package_version(),
+                  check_convention(image_convention))
 
 
 class _EpisodeBuffer:
     """Preallocated arrays for one episode of up to the task's horizon, filled in place each step."""
 
-    def __init__(self, env: TeleopEnv, cameras: Sequence[str], image_size: int) -> None:
+    def __init__(self, env: TeleopEnv, cameras: Sequence[str], image_size: int, convention: str = UPRIGHT) -> None:
         model, n = env.model, env.task.horizon
         self.nq = model.nq
         self.states = np.zeros((n, 1 + model.nq + model.nv))
@@ -90,7 +92,7 @@ class _EpisodeBuffer:
         self.success = np.zeros(n, dtype=bool)
         self.obs = {key: np.zeros((n, *value.shape)) for key, value in env.obs.items()}
         self.next_obs = {key: np.zeros((n, *value.shape)) for key, value in env.obs.items()}
-        self.camera = CameraRenderer(model, cameras, image_size, image_size) if cameras else None
+        self.camera = CameraRenderer(model, cameras, image_size, image_size, convention=convention) if cameras else None
         # frames[i] is the image before actions[i]; frames[i + 1] the one after it.
         self.frames = {image_key(c): np.zeros((n + 1, image_size, image_size, 3), np.uint8) for c in cameras}
         self.steps = 0
@@ -192,12 +194,13 @@ class HDF5Recorder:
         overwrite: bool = False,
         cameras: Sequence[str] = (),
         image_size: int = 84,
+        image_convention: str = UPRIGHT,
     ) -> None:
         self.path = Path(path)
         self.device = device
         self.keep_failed = keep_failed
-        self.header = make_header(env, cameras, image_size)
-        self._buffer = _EpisodeBuffer(env, cameras, image_size)
+        self.header = make_header(env, cameras, image_size, image_convention)
+        self._buffer = _EpisodeBuffer(env, cameras, image_size, image_convention)
         try:
             self.next_index = self._prepare(overwrite)
         except BaseException:

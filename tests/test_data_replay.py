@@ -3,6 +3,7 @@ videos, the native viewer under Xvfb, and files robosuite could have written."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -146,3 +147,23 @@ def test_replay_in_a_subprocess_prints_divergence_last(twenty):
     proc = cli("replay", str(twenty), "--demo", "demo_7", "--render", "none")
     assert proc.returncode == 0, proc.stderr
     assert _last_divergence(proc.stdout) == 0.0
+
+
+def test_files_with_settings_in_env_info_replay_and_refuse_appending(twenty, tmp_path, capsys):
+    """Files of the earlier layout kept mjteleop's settings in env_info["mjteleop"]: still replayed exactly,
+    but not appended to (their model and observations differ), in one line and without touching them."""
+    path = tmp_path / "earlier.hdf5"
+    shutil.copy(twenty, path)
+    with h5py.File(path, "a") as f:
+        data = f["data"]
+        env_info = json.loads(data.attrs["env_info"])
+        env_info["mjteleop"] = json.loads(data.attrs["mjteleop"])
+        data.attrs["env_info"] = json.dumps(env_info)
+        del data.attrs["mjteleop"]
+    assert main(["replay", str(path), "--demo", "demo_2", "--render", "none"]) == 0
+    assert _last_divergence(capsys.readouterr().out) == 0.0
+    before = fingerprint(path)
+    assert record(path, episodes=1) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "recorded by an older mjteleop" in err
+    assert fingerprint(path) == before

@@ -18,13 +18,13 @@ from mjteleop.data.recorder import HDF5Recorder
 from mjteleop.devices import make_device
 from mjteleop.env import TeleopEnv
 from mjteleop.session import Session
-from mjteleop.sim.assets import model_path
+from mjteleop.sim.bundled import bundled_scene
 from mjteleop.sim.scene import Scene
 
 
 def cluttered_lift() -> Scene:
     """The Lift scene with two obstacles at the far corners of the table."""
-    spec = mujoco.MjSpec.from_file(str(model_path("lift")))
+    spec = bundled_scene("lift").spec.copy()
     table = spec.body("table")
     for name, y in (("obstacle_left", 0.3), ("obstacle_right", -0.3)):
         table.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.04, 0.04, 0.06], pos=[0.3, y, 0.06],

@@ -3,7 +3,7 @@
 The controller only writes data.ctrl: this loop owns mj_step. Here the command is a 10 cm
 circle traced by the end effector; replace it with any device's Command.
 
-    python examples/embed_native_viewer.py                       # the bundled Panda, site "tcp"
+    python examples/embed_native_viewer.py                       # the bundled Panda
     python examples/embed_native_viewer.py --model my_arm.xml --site gripper_site
 """
 
@@ -19,19 +19,19 @@ import mujoco.viewer
 import numpy as np
 
 import mjteleop
-from mjteleop.sim.assets import model_path
+from mjteleop.sim.bundled import panda_spec
 
 
 def main(argv: list[str] | None = None) -> float:
     """Run the loop; returns the largest distance (m) between the end effector and its target."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", default=str(model_path("panda")), help="MJCF file of your robot")
-    parser.add_argument("--site", default="tcp", help="its end-effector site")
+    parser.add_argument("--model", default=None, help="MJCF file of your robot (default: the bundled Panda)")
+    parser.add_argument("--site", default="gripper0_right_grip_site", help="its end-effector site")
     parser.add_argument("--seconds", type=float, default=20.0, help="how long to run")
     parser.add_argument("--no-viewer", action="store_true", help="run headless, as fast as possible")
     args = parser.parse_args(argv)
 
-    spec = mujoco.MjSpec.from_file(args.model)
+    spec = panda_spec() if args.model is None else mujoco.MjSpec.from_file(args.model)
     model = spec.compile()
     data = mujoco.MjData(model)
     if model.nkey:

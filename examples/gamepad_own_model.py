@@ -17,19 +17,19 @@ import mujoco.viewer
 import numpy as np
 
 import mjteleop
-from mjteleop.sim.assets import model_path
+from mjteleop.sim.bundled import panda_spec
 
 
 def main(argv: list[str] | None = None) -> float:
     """Run until the pad's QUIT, the window closes or ``--seconds`` pass; returns how far (m) the end effector went."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", default=str(model_path("panda")), help="MJCF file of your robot")
-    parser.add_argument("--site", default="tcp", help="its end-effector site")
+    parser.add_argument("--model", default=None, help="MJCF file of your robot (default: the bundled Panda)")
+    parser.add_argument("--site", default="gripper0_right_grip_site", help="its end-effector site")
     parser.add_argument("--seconds", type=float, default=None, help="stop after this much simulated time")
     parser.add_argument("--no-viewer", action="store_true", help="run without a window, as fast as possible")
     args = parser.parse_args(argv)
 
-    spec = mujoco.MjSpec.from_file(args.model)
+    spec = panda_spec() if args.model is None else mujoco.MjSpec.from_file(args.model)
     model = spec.compile()
     data = mujoco.MjData(model)
 

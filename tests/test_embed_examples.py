@@ -48,7 +48,8 @@ def test_gamepad_example_moves_the_arm_with_a_virtual_pad():
 
     with VirtualGamepad() as pad:
         pad.set_axis("lefty", -32767)  # stick forward: +x
-        travel = example("gamepad_own_model").main(["--no-viewer", "--seconds", "1", "--model", str(TORQUE_ARM)])
+        travel = example("gamepad_own_model").main(["--no-viewer", "--seconds", "1", "--model", str(TORQUE_ARM),
+                                                    "--site", "tcp"])
     print(f"end effector went {travel * 1e3:.0f} mm in 1 s with the stick held forward")
     assert travel > 0.1
 

@@ -30,20 +30,31 @@ def attach_gripper(scene: mujoco.MjSpec, gripper: mujoco.MjSpec, prefix: str = G
 
 def bundled_scene(name: str) -> Scene:
     """A bundled task scene (``"lift"``, ``"stack"``) with the Panda gripper, ready to simulate and record."""
-    path = model_path(name)
-    try:
-        spec = mujoco.MjSpec.from_file(str(path))
-        gripper = mujoco.MjSpec.from_file(str(model_path(GRIPPER)))
-    except ValueError as exc:
-        raise SceneError(f"{path}: {str(exc).splitlines()[0]}") from exc
-    attach_gripper(spec, gripper)
+    spec = _load(name)
+    attach_gripper(spec, _load(GRIPPER))
     add_robosuite_names(spec)
     _join_home_keys(spec, (ARM_PREFIX, GRIPPER_PREFIX))
     return Scene.from_spec(spec)
 
 
+def panda_spec() -> mujoco.MjSpec:
+    """The bundled Panda alone, arm and gripper (end-effector site ``gripper0_right_grip_site``), for your own scenes."""
+    spec = _load("panda")
+    spec.body("right_hand").add_frame().attach_body(_load(GRIPPER).worldbody.first_body(), GRIPPER_PREFIX, "")
+    _join_home_keys(spec, ("", GRIPPER_PREFIX))
+    return spec
+
+
+def _load(name: str) -> mujoco.MjSpec:
+    path = model_path(name)
+    try:
+        return mujoco.MjSpec.from_file(str(path))
+    except ValueError as exc:
+        raise SceneError(f"{path}: {str(exc).splitlines()[0]}") from exc
+
+
 def _join_home_keys(spec: mujoco.MjSpec, prefixes: tuple[str, ...]) -> None:
-    """Replace the attached parts' keys (``<prefix>home``) by one ``home`` key holding each part's values."""
+    """Replace the attached parts' keys (``<prefix>home``) by one ``home`` key holding each part's values (later prefixes win)."""
     model = spec.compile()
     qpos, ctrl = model.qpos0.copy(), [0.0] * model.nu
     for prefix in prefixes:

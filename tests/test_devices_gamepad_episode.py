@@ -15,10 +15,13 @@ def _stick(fraction: float) -> int:
 
 
 def _push(error: float) -> float:
-    """How far a person deflects a stick for a remaining error (m): past the deadzone until close."""
+    """How far a person deflects a stick for a remaining error (m): just past the deadzone when close.
+
+    (A firmer minimum, 0.25, overshoots the 6 mm grasp tolerance back and forth on the torque-driven
+    arm: the person never settles.)"""
     if abs(error) < 0.002:
         return 0.0
-    return float(np.sign(error) * np.clip(abs(error) * 8, 0.25, 1.0))
+    return float(np.sign(error) * np.clip(abs(error) * 8, 0.2, 1.0))
 
 
 class VirtualPerson:

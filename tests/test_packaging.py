@@ -20,20 +20,20 @@ def test_wheel_ships_the_models():
     files = _installed_files()
     if not any(f.startswith("mjteleop/") and f.endswith(".py") for f in files):
         pytest.skip("mjteleop is installed in editable mode: the wheel's contents are not on disk")
-    for name in ("panda.xml", "lift.xml", "stack.xml", "scene_common.xml"):
+    for name in ("panda.xml", "panda_gripper.xml", "lift.xml", "stack.xml", "scene_common.xml"):
         assert f"mjteleop/models/{name}" in files
 
 
 def test_installed_package_finds_and_loads_its_models(tmp_path):
     """From another folder, the package finds its models wherever it is installed."""
     code = (
-        "import json, mujoco; from mjteleop.sim.assets import model_path, models_dir; "
-        "m = mujoco.MjModel.from_xml_path(str(model_path('lift'))); "
+        "import json, mujoco; from mjteleop.sim.assets import models_dir; from mjteleop.sim.bundled import bundled_scene; "
+        "m = bundled_scene('lift').model; "
         "print(json.dumps({'dir': str(models_dir()), 'nq': m.nq}))"
     )
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True)
     info = json.loads(out.stdout)
-    assert info["nq"] == 16
+    assert info["nq"] == 16  # arm 7, fingers 2 (from panda_gripper.xml), cube 7
     assert Path(info["dir"]).is_dir()
 
 

@@ -262,6 +262,12 @@ class TorqueDriver(JointDriver):
         self._tau = np.zeros(arm.dof)
         self._tmp = np.zeros(arm.dof)
         self._inertia = np.zeros((model.nv, model.nv))
+        # Views into data where the arm's entries are contiguous (the usual case): no copies per substep.
+        self._qpos = _view(data.qpos, arm.qpos_adr)
+        self._qvel = _view(data.qvel, arm.dof_adr)
+        self._bias = _view(data.qfrc_bias, arm.dof_adr)
+        self._gravcomp = _view(data.qfrc_gravcomp, arm.dof_adr) if np.any(model.body_gravcomp) else None
+        self._unit_gain = bool(np.all(self._ctrl_per_torque == 1.0))
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
         """Set the gains from the current joint-space inertia, then hold ``targets``."""
@@ -275,18 +281,27 @@ class TorqueDriver(JointDriver):
 
     def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
         data, arm = self.data, self.arm
-        np.take(data.qpos, arm.qpos_adr, out=self._q)
-        np.take(data.qvel, arm.dof_adr, out=self._qd)
+        q = self._qpos if self._qpos is not None else np.take(data.qpos, arm.qpos_adr, out=self._q)
+        qd = self._qvel if self._qvel is not None else np.take(data.qvel, arm.dof_adr, out=self._qd)
         tau, tmp = self._tau, self._tmp
-        np.subtract(targets, self._q, out=tau)
+        np.subtract(targets, q, out=tau)
         tau *= self.kp
-        np.subtract(velocity, self._qd, out=tmp)
+        np.subtract(velocity, qd, out=tmp)
         tmp *= self.kd
         tau += tmp
-        tau += data.qfrc_bias[arm.dof_adr]
-        tau -= data.qfrc_gravcomp[arm.dof_adr]
-        tau *= self._ctrl_per_torque
+        tau += self._bias if self._bias is not None else data.qfrc_bias[arm.dof_adr]
+        if self._gravcomp is not None:  # zero unless some body has gravcomp
+            tau -= self._gravcomp
+        if not self._unit_gain:
+            tau *= self._ctrl_per_torque
         self._set_ctrl(tau)
+
+
+def _view(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
+    """``array[index]`` as a view when ``index`` is a contiguous run, else None."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return array[index[0] : index[0] + index.size]
+    return None
 
 
 def make_driver(

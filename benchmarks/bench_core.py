@@ -46,8 +46,8 @@ print(json.dumps({"first_step": first, "rss_mb": resource.getrusage(resource.RUS
 def full_loop(env: TeleopEnv, steps: int) -> tuple[float, np.ndarray, list]:
     """Scripted device + IK + physics + success check, episodes back to back.
 
-    Returns the rate, the IK solve times, and per control step the (episode seed, joint
-    targets, gripper command) so the physics floor can replay the same motion.
+    Returns the rate, the IK solve times, and per control step the (episode seed, action) so the
+    physics floor can replay the same motion.
     """
     solver = env.ik.solver
     solve = solver.solve
@@ -70,8 +70,8 @@ def full_loop(env: TeleopEnv, steps: int) -> tuple[float, np.ndarray, list]:
         command = device.read(obs)
         action[:6] = command.twist
         action[6] = command.gripper
+        trace.append((seed, action.copy()))
         obs = env.step(action)
-        trace.append((seed, env.driver._previous.copy(), float(command.gripper)))
         if env.success() or env.steps >= env.task.horizon:
             seed += 1
             obs = env.reset(seed)
@@ -81,32 +81,54 @@ def full_loop(env: TeleopEnv, steps: int) -> tuple[float, np.ndarray, list]:
     return steps / elapsed, np.array(ik_times) * 1e6, trace
 
 
-def bare_physics(env: TeleopEnv, trace: list, nstep: bool) -> float:
-    """The floor: the same episodes' motion as 25 mj_step per control step with ctrl held.
+def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray]]:
+    """The controls the full loop wrote before each physics step of ``trace`` (one untimed replay)."""
+    model, data = env.model, env.data
+    written: list[np.ndarray] = []
+    step = mujoco.mj_step
 
-    Each control step sets the joint targets and gripper the full loop produced, then steps
-    physics with no IK, no device and no interpolation, so contacts and motion are the same.
+    def recording_step(m, d, *args, **kwargs):
+        written.append(d.ctrl.copy())
+        step(m, d, *args, **kwargs)
+
+    def recording_step2(m, d):
+        written.append(d.ctrl.copy())
+        step2(m, d)
+
+    step2 = mujoco.mj_step2
+    mujoco.mj_step, mujoco.mj_step2 = recording_step, recording_step2
+    controls, current = [], None
+    try:
+        for seed, action in trace:
+            if seed != current:
+                env.reset(seed)
+                current = seed
+            written.clear()
+            env.step(action)
+            controls.append((seed, np.array(written)))
+    finally:
+        mujoco.mj_step, mujoco.mj_step2 = step, step2
+    return controls
+
+
+def bare_physics(env: TeleopEnv, controls: list) -> float:
+    """The floor: the same episodes' motion as 25 mj_step per control step, controls precomputed.
+
+    Each physics step gets the controls the full loop wrote before it (the torque PD's output, or
+    the servos' ramped targets), with no IK, no device and no driver, so contacts and motion are
+    the same.
     """
-    model, data, driver = env.model, env.data, env.driver
-    controls = []
-    for seed, targets, gripper in trace:
-        driver.set_gripper(gripper)
-        ctrl = data.ctrl.copy()
-        ctrl[env.arm.actuator_ids] = targets
-        controls.append((seed, ctrl))
+    model, data = env.model, env.data
     current = None
     elapsed = 0.0
-    for seed, ctrl in controls:
+    for seed, ctrls in controls:
         if seed != current:
             env.reset(seed)
             current = seed
         start = time.perf_counter()
-        data.ctrl[:] = ctrl
-        if nstep:
-            mujoco.mj_step(model, data, nstep=env.substeps)
-        else:
-            for _ in range(env.substeps):
-                mujoco.mj_step(model, data)
+        for ctrl in ctrls:
+            data.ctrl[:] = ctrl
+            mujoco.mj_step(model, data)
         elapsed += time.perf_counter() - start
     return len(controls) / elapsed
 
@@ -132,17 +154,14 @@ def main() -> None:
     loop_runs = [full_loop(env, args.steps) for _ in range(args.repeats)]
     loop = max(rate for rate, _, _ in loop_runs)
     ik = np.concatenate([times for _, times, _ in loop_runs])
-    trace = loop_runs[0][2]
-    floor = max(bare_physics(env, trace, nstep=False) for _ in range(args.repeats))
-    floor_nstep = max(bare_physics(env, trace, nstep=True) for _ in range(args.repeats))
+    controls = physics_controls(env, loop_runs[0][2])
+    floor = max(bare_physics(env, controls) for _ in range(args.repeats))
     start = min((startup() for _ in range(args.repeats)), key=lambda r: r["first_step_s"])
 
     rows = [
         ("full loop (scripted + IK + physics)", f"{loop:,.0f} steps/s", f"{loop / ROBOSUITE['steps_per_s']:.1f}x robosuite"),
-        ("bare physics, 25 mj_step calls", f"{floor:,.0f} steps/s", "same motion, ctrl held"),
-        ("bare physics, mj_step(nstep=25)", f"{floor_nstep:,.0f} steps/s", ""),
-        ("loop / bare physics (25 calls)", f"{loop / floor:.2f}", "goal >= 0.7"),
-        ("loop / bare physics (nstep)", f"{loop / floor_nstep:.2f}", ""),
+        ("bare physics, 25 mj_step calls", f"{floor:,.0f} steps/s", "same motion, controls precomputed"),
+        ("loop / bare physics", f"{loop / floor:.2f}", "goal >= 0.7"),
         ("IK solve, median", f"{np.median(ik):.0f} us", ""),
         ("IK solve, p99", f"{np.percentile(ik, 99):.0f} us", ""),
         ("build TeleopEnv('lift')", f"{build * 1e3:.0f} ms", f"robosuite {ROBOSUITE['build_s']:.1f} s"),

@@ -57,13 +57,13 @@ def _join_home_keys(spec: mujoco.MjSpec, prefixes: tuple[str, ...]) -> None:
     """Replace the attached parts' keys (``<prefix>home``) by one ``home`` key holding each part's values (later prefixes win)."""
     model = spec.compile()
     qpos, ctrl = model.qpos0.copy(), [0.0] * model.nu
+    ends = [*model.jnt_qposadr[1:], model.nq]  # each joint's qpos runs up to the next joint's
     for prefix in prefixes:
         key = model.key(prefix + HOME).id
         for j in range(model.njnt):
             if model.joint(j).name.startswith(prefix):
                 adr = model.jnt_qposadr[j]
-                width = {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}.get(int(model.jnt_type[j]), 1)
-                qpos[adr : adr + width] = model.key_qpos[key, adr : adr + width]
+                qpos[adr : ends[j]] = model.key_qpos[key, adr : ends[j]]
         for a in range(model.nu):
             if model.actuator(a).name.startswith(prefix):
                 ctrl[a] = model.key_ctrl[key, a]

@@ -23,7 +23,7 @@ class Lift(Task):
     scene = "lift"
     object_keys = ("cube_pos", "cube_quat", "gripper_to_cube_pos")
 
-    def __init__(self, model: mujoco.MjModel, arm: Arm, gripper_actuators: Sequence[int] = ()) -> None:
+    def __init__(self, model: mujoco.MjModel, arm: Arm, gripper_actuators: Sequence[int] | None = None) -> None:
         super().__init__(model, arm, gripper_actuators)
         self.cube = FreeObject(model, "cube_main", "cube_g0")
 

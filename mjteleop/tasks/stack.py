@@ -23,7 +23,7 @@ class Stack(Task):
     # robosuite's order of the "object" modality
     object_keys = ("cubeA_pos", "cubeA_quat", "cubeB_pos", "cubeB_quat", "cubeA_to_cubeB", "gripper_to_cubeA", "gripper_to_cubeB")
 
-    def __init__(self, model: mujoco.MjModel, arm: Arm, gripper_actuators: Sequence[int] = ()) -> None:
+    def __init__(self, model: mujoco.MjModel, arm: Arm, gripper_actuators: Sequence[int] | None = None) -> None:
         super().__init__(model, arm, gripper_actuators)
         self.cube_a = FreeObject(model, "cubeA_main", "cubeA_g0")
         self.cube_b = FreeObject(model, "cubeB_main", "cubeB_g0")

@@ -94,8 +94,11 @@ class Task(abc.ABC):
     table_height: ClassVar[float] = 0.8
     object_keys: ClassVar[tuple[str, ...]]  # observation keys concatenated into "object"
 
-    def __init__(self, model: mujoco.MjModel, arm: Arm, gripper_actuators: Sequence[int] = ()) -> None:
+    def __init__(self, model: mujoco.MjModel, arm: Arm, gripper_actuators: Sequence[int] | None = None) -> None:
+        """``gripper_actuators``: every actuator of the gripper (default: the arm's one gripper actuator)."""
         self.arm = arm
+        if gripper_actuators is None:
+            gripper_actuators = [arm.gripper_actuator_id] if arm.gripper_actuator_id >= 0 else []
         self.gripper = Gripper(model, gripper_actuators)
 
     @abc.abstractmethod

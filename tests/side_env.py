@@ -211,3 +211,6 @@ LEROBOT = SideEnv(
     ),
     stubs={"torchvision._meta_registrations": '"""Stub: the CUDA build of torchvision has no loadable operators here."""\n'},
 )
+# Older MuJoCo releases, to check that recorded model_files compile where robosuite runs (3.3 .. 3.9).
+MUJOCO_33 = SideEnv("mujoco33", (("mujoco==3.3.0", "numpy<2.3"),))
+MUJOCO_39 = SideEnv("mujoco39", (("mujoco==3.9.0", "numpy<2.3"),))

@@ -22,8 +22,8 @@ import numpy as np
 from tqdm import tqdm
 
 from mjteleop.data.export_images import render_jobs, rendered
-from mjteleop.data.images import image_key
-from mjteleop.data.layout import DATA, IMAGE_SUFFIX, DataError, demo_names, open_file, read_demo
+from mjteleop.data.images import OPENGL, UPRIGHT, image_key
+from mjteleop.data.layout import DATA, IMAGE_SUFFIX, DataError, demo_names, image_convention, open_file, read_demo
 from mjteleop.data.replay import controller_settings
 from mjteleop.errors import MjteleopError
 from mjteleop.tasks import TASKS
@@ -110,8 +110,9 @@ def _has_images(group: Any, cameras: Sequence[str], size: int) -> bool:
     return all(image_key(c) in obs and obs[image_key(c)].shape[1:] == (size, size, 3) for c in cameras)
 
 
-def _read_episode(group: Any, layout: list[tuple[str, int]], cameras: Sequence[str]) -> _Episode:
-    """The demo's arrays in LeRobot's shapes, with its recorded images of ``cameras`` when asked for."""
+def _read_episode(group: Any, layout: list[tuple[str, int]], cameras: Sequence[str], flipped: bool = False) -> _Episode:
+    """The demo's arrays in LeRobot's shapes, with its recorded images of ``cameras`` when asked for
+    (upright, as LeRobot's datasets are: ``flipped`` recorded images are turned back)."""
     obs = group["obs"]
     steps = group["actions"].shape[0]
     state = np.concatenate([obs[key][()].reshape(steps, -1) for key, _ in layout], axis=1)
@@ -122,6 +123,8 @@ def _read_episode(group: Any, layout: list[tuple[str, int]], cameras: Sequence[s
         dones = np.zeros(steps, bool)
         dones[-1] = True
     images = {camera: obs[image_key(camera)][()] for camera in cameras}
+    if flipped:
+        images = {camera: frames[:, ::-1] for camera, frames in images.items()}
     return _Episode(state, group["actions"][()], rewards, dones, images)
 
 
@@ -156,7 +159,8 @@ def _episodes(path: Path, cameras: tuple[str, ...], size: int, workers: int) -> 
             if _state_layout(f[DATA][name], f"{path}: {DATA}/{name}") != layout:
                 raise DataError(f"{path}: {DATA}/{name} has other observation keys than {names[0]}")
         to_render = [name for name in names if not _has_images(f[DATA][name], cameras, size)]
-        jobs = render_jobs(f, to_render, cameras, size)
+        jobs = render_jobs(f, to_render, cameras, size, UPRIGHT)
+        flipped = image_convention(f) == OPENGL
 
     def ordered() -> Iterator[_Episode]:
         frames = rendered(jobs, workers)
@@ -166,7 +170,7 @@ def _episodes(path: Path, cameras: tuple[str, ...], size: int, workers: int) -> 
                     episode = _read_episode(f[DATA][name], layout, ())
                     episode.images = {camera: images[:-1] for camera, images in next(frames).items()}  # before actions[i]
                 else:
-                    episode = _read_episode(f[DATA][name], layout, cameras)
+                    episode = _read_episode(f[DATA][name], layout, cameras, flipped)
                 yield episode
 
     return description, len(names), ordered()

@@ -23,11 +23,9 @@ from mjteleop.data.layout import (
     DATA,
     DataError,
     Header,
-    attr_text,
     demo_name,
     demo_names,
     open_file,
-    read_json_attr,
     update_index,
 )
 
@@ -69,11 +67,9 @@ def _check_inputs(files: list[h5py.File]) -> tuple[Header, list[str]]:
             more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
             raise MergeError(f"{problems[0]}{more}; nothing was merged")
     first = files[0]
-    data = first[DATA]
-    header = Header(attr_text(data.attrs["env"]), read_json_attr(first, "env_info"), read_json_attr(first, "env_args"),
-                    attr_text(data.attrs["repository_version"]))
+    header = Header.read(first)
     keys = _obs_keys(first)
-    for f in files[1:]:
+    for f in files:
         try:
             header.check(f)
         except DataError as exc:

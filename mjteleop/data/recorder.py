@@ -20,11 +20,10 @@ import numpy as np
 
 from mjteleop.data.atomic import AtomicFile, DiskFullError
 from mjteleop.data.check import file_problems, is_checked, mark_checked
-from mjteleop.data.images import CameraRenderer, image_key
+from mjteleop.data.images import UPRIGHT, CameraRenderer, check_convention, image_key
 from mjteleop.data.layout import (
     ACTION_DIM,
     DATA,
-    ROBOSUITE_ENV_TYPE,
     STATE_FLAGS,
     DataError,
     Header,
@@ -38,6 +37,7 @@ from mjteleop.data.layout import (
 )
 from mjteleop.env import TeleopEnv
 from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
+from mjteleop.robosuite import env_info as robosuite_env
 from mjteleop.session import EpisodeResult
 from mjteleop.tasks import TASKS
 
@@ -63,8 +63,13 @@ def camera_kwargs(cameras: Sequence[str], size: int) -> dict[str, Any]:
     return kwargs
 
 
-def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 84) -> Header:
-    """What a file of ``env``'s demonstrations says about how they were made."""
+def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 84,
+                image_convention: str = UPRIGHT) -> Header:
+    """What a file of ``env``'s demonstrations says about how they were made.
+
+    ``env_info`` and ``env_args`` name robosuite's own environment and controller, so its playback
+    and robomimic's rollouts rebuild them; mjteleop's own settings go to ``data.attrs["mjteleop"]``.
+    """
     task = next(key for key, cls in TASKS.items() if type(env.task) is cls)
     control_freq = 1.0 / env.control_dt
     controller = {
@@ -75,37 +80,23 @@ def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 8
         "output_max": [MAX_STEP_TRANSLATION] * 3 + [MAX_STEP_ROTATION] * 3,
         "output_min": [-MAX_STEP_TRANSLATION] * 3 + [-MAX_STEP_ROTATION] * 3,
     }
-    robots = [env.robot.name]
-    env_info = {
-        "env_name": env.task.name,
-        "robots": robots,
-        "controller_configs": controller,
-        "mjteleop": {  # what replay needs to rebuild the same controller
-            "task": task,
-            "robot": asdict(env.robot),
-            "control_freq": control_freq,
-            "ik_settings": asdict(env.ik.solver.settings),
-            "leash": asdict(env.ik.target.leash),
-        },
-    }
-    env_kwargs = {
-        "robots": robots,
-        "controller_configs": controller,
+    settings = {  # what replay needs to rebuild the same controller
+        "task": task,
+        "robot": asdict(env.robot),
         "control_freq": control_freq,
-        "horizon": env.task.horizon,
-        "reward_shaping": True,
-        "ignore_done": True,
-        "use_object_obs": True,
-        **camera_kwargs(cameras, image_size),
+        "controller": controller,
+        "ik_settings": asdict(env.ik.solver.settings),
+        "leash": asdict(env.ik.target.leash),
     }
-    env_args = {"env_name": env.task.name, "type": ROBOSUITE_ENV_TYPE, "env_kwargs": env_kwargs}
-    return Header(env.task.name, env_info, env_args, package_version())
+    env_args = robosuite_env.env_args(env.task.name, control_freq, env.task.horizon, camera_kwargs(cameras, image_size))
+    return Header(env.task.name, robosuite_env.env_info(env.task.name), env_args, settings, package_version(),
+                  check_convention(image_convention))
 
 
 class _EpisodeBuffer:
     """Preallocated arrays for one episode of up to the task's horizon, filled in place each step."""
 
-    def __init__(self, env: TeleopEnv, cameras: Sequence[str], image_size: int) -> None:
+    def __init__(self, env: TeleopEnv, cameras: Sequence[str], image_size: int, convention: str = UPRIGHT) -> None:
         model, n = env.model, env.task.horizon
         self.nq = model.nq
         self.states = np.zeros((n, 1 + model.nq + model.nv))
@@ -116,7 +107,7 @@ class _EpisodeBuffer:
         self.interventions = np.zeros(n, dtype=bool)  # the person drove this step instead of the policy
         self.obs = {key: np.zeros((n, *value.shape)) for key, value in env.obs.items()}
         self.next_obs = {key: np.zeros((n, *value.shape)) for key, value in env.obs.items()}
-        self.camera = CameraRenderer(model, cameras, image_size, image_size) if cameras else None
+        self.camera = CameraRenderer(model, cameras, image_size, image_size, convention=convention) if cameras else None
         # frames[i] is the image before actions[i]; frames[i + 1] the one after it.
         self.frames = {image_key(c): np.zeros((n + 1, image_size, image_size, 3), np.uint8) for c in cameras}
         self.steps = 0
@@ -232,14 +223,15 @@ class HDF5Recorder:
         image_size: int = 84,
         policy: str | None = None,
         takeover: Takeover | None = None,
+        image_convention: str = UPRIGHT,
     ) -> None:
         self.path = Path(path)
         self.device = device
         self.policy = policy  # a policy's episodes gain the attr "policy" and the dataset "interventions"
         self.takeover = takeover  # says whether the person drives this step
         self.keep_failed = keep_failed
-        self.header = make_header(env, cameras, image_size)
-        self._buffer = _EpisodeBuffer(env, cameras, image_size)
+        self.header = make_header(env, cameras, image_size, image_convention)
+        self._buffer = _EpisodeBuffer(env, cameras, image_size, image_convention)
         try:
             self.next_index = self._prepare(overwrite)
         except BaseException:

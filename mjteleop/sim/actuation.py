@@ -58,6 +58,18 @@ def _require_actuators(model: mujoco.MjModel, arm: Arm) -> None:
         raise ActuationError(f"joints without an actuator: {', '.join(missing)}")
 
 
+def gripper_ends(model: mujoco.MjModel, actuators: Sequence[int] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (open, closed) ctrl of each gripper actuator: open is the end of its ctrl range farther from 0.
+
+    So [0, 0.04] opens at 0.04, robosuite's second Panda finger [-0.04, 0] at -0.04 and
+    Menagerie's [0, 255] at 255; a range symmetric about 0 opens at its top.
+    """
+    ids = np.asarray(actuators, dtype=int)
+    low, high = model.actuator_ctrlrange[ids, 0], model.actuator_ctrlrange[ids, 1]
+    opens_low = np.abs(low) > np.abs(high)
+    return np.where(opens_low, low, high), np.where(opens_low, high, low)
+
+
 @dataclass(frozen=True)
 class PDGains:
     """Joint-space PD stiffness as a natural frequency and damping ratio, scaled by each joint's inertia."""
@@ -104,8 +116,7 @@ class JointDriver(abc.ABC):
         if gripper_actuators is None:
             gripper_actuators = [arm.gripper_actuator_id] if arm.gripper_actuator_id >= 0 else []
         self.gripper_ids = np.array(gripper_actuators, dtype=int)
-        self._gripper_low = model.actuator_ctrlrange[self.gripper_ids, 0].copy()
-        self._gripper_high = model.actuator_ctrlrange[self.gripper_ids, 1].copy()
+        self._gripper_open, self._gripper_closed = gripper_ends(model, self.gripper_ids)
         self._fresh_forces = self.state_dependent and model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
@@ -118,11 +129,11 @@ class JointDriver(abc.ABC):
         self.set_gripper(gripper)
 
     def set_gripper(self, command: float) -> None:
-        """-1 opens fully (top of the ctrl range), +1 closes fully (bottom)."""
+        """-1 opens fully, +1 closes fully (see :func:`gripper_ends`)."""
         if self.gripper_ids.size == 0:
             return
-        low, high = self._gripper_low, self._gripper_high
-        self.data.ctrl[self.gripper_ids] = high - (min(max(command, -1.0), 1.0) + 1.0) * 0.5 * (high - low)
+        opened, closed = self._gripper_open, self._gripper_closed
+        self.data.ctrl[self.gripper_ids] = opened + (min(max(command, -1.0), 1.0) + 1.0) * 0.5 * (closed - opened)
 
     def begin(self, targets: np.ndarray) -> None:
         """Start this control step's ramp from the previous targets to ``targets``."""
@@ -251,6 +262,12 @@ class TorqueDriver(JointDriver):
         self._tau = np.zeros(arm.dof)
         self._tmp = np.zeros(arm.dof)
         self._inertia = np.zeros((model.nv, model.nv))
+        # Views into data where the arm's entries are contiguous (the usual case): no copies per substep.
+        self._qpos = _view(data.qpos, arm.qpos_adr)
+        self._qvel = _view(data.qvel, arm.dof_adr)
+        self._bias = _view(data.qfrc_bias, arm.dof_adr)
+        self._gravcomp = _view(data.qfrc_gravcomp, arm.dof_adr) if np.any(model.body_gravcomp) else None
+        self._unit_gain = bool(np.all(self._ctrl_per_torque == 1.0))
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
         """Set the gains from the current joint-space inertia, then hold ``targets``."""
@@ -264,18 +281,27 @@ class TorqueDriver(JointDriver):
 
     def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
         data, arm = self.data, self.arm
-        np.take(data.qpos, arm.qpos_adr, out=self._q)
-        np.take(data.qvel, arm.dof_adr, out=self._qd)
+        q = self._qpos if self._qpos is not None else np.take(data.qpos, arm.qpos_adr, out=self._q)
+        qd = self._qvel if self._qvel is not None else np.take(data.qvel, arm.dof_adr, out=self._qd)
         tau, tmp = self._tau, self._tmp
-        np.subtract(targets, self._q, out=tau)
+        np.subtract(targets, q, out=tau)
         tau *= self.kp
-        np.subtract(velocity, self._qd, out=tmp)
+        np.subtract(velocity, qd, out=tmp)
         tmp *= self.kd
         tau += tmp
-        tau += data.qfrc_bias[arm.dof_adr]
-        tau -= data.qfrc_gravcomp[arm.dof_adr]
-        tau *= self._ctrl_per_torque
+        tau += self._bias if self._bias is not None else data.qfrc_bias[arm.dof_adr]
+        if self._gravcomp is not None:  # zero unless some body has gravcomp
+            tau -= self._gravcomp
+        if not self._unit_gain:
+            tau *= self._ctrl_per_torque
         self._set_ctrl(tau)
+
+
+def _view(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
+    """``array[index]`` as a view when ``index`` is a contiguous run, else None."""
+    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
+        return array[index[0] : index[0] + index.size]
+    return None
 
 
 def make_driver(

@@ -75,6 +75,42 @@ def render_frames(job: RenderJob) -> dict[str, np.ndarray]:
     return frames
 
 
+def render_jobs(f: h5py.File, names: Sequence[str], cameras: tuple[str, ...], size: int,
+                convention: str) -> list[RenderJob]:
+    """Check that every demo of ``names`` can be re-rendered and prepare one job per demo."""
+    path = f.filename
+    jobs = []
+    for name in names:
+        demo = read_demo(f, name)
+        where = f"{path}: {DATA}/{name}"
+        settings = controller_settings(f, demo)
+        if demo.physics_state is None:
+            raise DataError(f"{where} has no physics_state to replay")
+        try:
+            check_cameras(demo.scene.model, cameras, size, size)
+        except CameraError as exc:
+            raise DataError(f"{where}: {exc}") from exc
+        rebuild_env(settings, demo.scene, where)  # fails here, not halfway through the export
+        jobs.append(RenderJob(where, demo.model_file, settings, demo.task_params or {}, demo.physics_state,
+                              demo.state_flags, demo.actions, cameras, size, convention))
+    return jobs
+
+
+def rendered(jobs: Sequence[RenderJob], workers: int) -> Iterator[dict[str, np.ndarray]]:
+    """The frames of each job, in the jobs' order, rendered by ``workers`` (>= 1) fresh processes."""
+    if not jobs:
+        return
+    context = multiprocessing.get_context("spawn")  # fresh workers: no inherited OpenGL or HDF5 state
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+        futures = [pool.submit(render_frames, job) for job in jobs]
+        try:
+            for future in futures:
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+
 def _prepare(path: Path, cameras: tuple[str, ...], size: int,
              convention: str | None) -> tuple[list[RenderJob], list[str], dict[str, Any], str]:
     """Check the whole file and prepare one job per demo; returns (jobs, names, new env_args, image convention)."""

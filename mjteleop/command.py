@@ -20,6 +20,24 @@ class Event(enum.Flag):
     QUIT = enum.auto()  # end the session, keeping finished episodes
     PAUSE = enum.auto()  # toggle pause
     SWITCH_ARM = enum.auto()  # control the next arm (multi-arm scenes)
+    REWIND = enum.auto()  # go back one second of the episode (fires again while held)
+
+
+@dataclass(frozen=True)
+class Feedback:
+    """What the simulation tells the operator's hand this step: events a flat screen hides.
+
+    Each flag is True only on the step the event begins (an edge), so a device pulses once.
+    """
+
+    grasp: bool = False  # both finger pads started touching an object
+    leash: bool = False  # the target reached the end of its leash (the arm is pressed against something)
+    joint_limit: bool = False  # an arm joint came within the margin of its limit
+    success: bool = False  # the task started succeeding
+
+    def any(self) -> bool:
+        """Whether there is anything to tell."""
+        return self.grasp or self.leash or self.joint_limit or self.success
 
 
 @dataclass

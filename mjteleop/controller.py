@@ -177,6 +177,21 @@ class TeleopController:
         self._updates = self.substeps
         return targets
 
+    def snapshot(self) -> tuple:
+        """Everything of the controller that its next steps depend on (IK and driver), for rewind.
+
+        The simulation's own state is the caller's: take it with ``mj_getState`` and
+        ``mjSTATE_INTEGRATION``, and restore it before :meth:`restore`.
+        """
+        return self.ik.snapshot(), self._bound(self._data).snapshot(), self._updates
+
+    def restore(self, data: mujoco.MjData, state: tuple) -> None:
+        """Go back to a state taken by :meth:`snapshot`; ``data`` already holds the restored physics."""
+        ik, driver, self._updates = state
+        self.ik.restore(ik)
+        self._bound(data).restore(driver)
+        mujoco.mj_kinematics(self.model, data)  # as step() leaves it: poses of the restored state
+
     # -- what it found ---------------------------------------------------------------------
     @property
     def target(self) -> PoseTarget:

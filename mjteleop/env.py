@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
 
@@ -22,6 +24,18 @@ ACTION_DIM = 7  # dx, dy, dz, drx, dry, drz, gripper
 # Where the TCP target may go on the table scenes (world frame): over the table, above its top.
 TABLE_WORKSPACE = Workspace(lower=np.array([-0.45, -0.45, 0.81]), upper=np.array([0.45, 0.45, 1.45]))
 TABLE_OBSTACLES = ("table_collision",)
+
+
+STATE_INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+@dataclass(frozen=True)
+class EnvSnapshot:
+    """One moment of an episode, as :meth:`TeleopEnv.snapshot` takes it."""
+
+    physics: np.ndarray  # mj_getState(mjSTATE_INTEGRATION)
+    controller: tuple
+    steps: int
 
 
 class UnknownTaskError(MjteleopError):
@@ -77,6 +91,7 @@ class TeleopEnv:
         self.obs = self._allocate_observations()
         self._finger_adr = self._finger_qpos_adr()
         self._quat = np.zeros(4)
+        self._state_size = mujoco.mj_stateSize(self.model, STATE_INTEGRATION)
 
     # -- episode ---------------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
@@ -108,6 +123,21 @@ class TeleopEnv:
         command.gripper = float(action[6])
         self.controller.step(self.data, command)
         self.steps += 1
+        self._observe()
+        return self.obs
+
+    def snapshot(self) -> EnvSnapshot:
+        """Everything this episode's future depends on: the full integration state of the physics,
+        the controller's IK and driver state, the step count (for rewind)."""
+        physics = np.empty(self._state_size)
+        mujoco.mj_getState(self.model, self.data, physics, STATE_INTEGRATION)
+        return EnvSnapshot(physics, self.controller.snapshot(), self.steps)
+
+    def restore(self, snapshot: EnvSnapshot) -> dict[str, np.ndarray]:
+        """Go back to a :meth:`snapshot` of this episode; continuing from there is bit-exact."""
+        mujoco.mj_setState(self.model, self.data, snapshot.physics, STATE_INTEGRATION)
+        self.controller.restore(self.data, snapshot.controller)
+        self.steps = snapshot.steps
         self._observe()
         return self.obs
 

@@ -13,6 +13,8 @@ from loop_rate_limiters import RateLimiter
 from mjteleop.command import Event
 from mjteleop.devices.device import Device
 from mjteleop.env import TeleopEnv
+from mjteleop.feedback import FeedbackSensor
+from mjteleop.rewind import Rewinder
 
 STEPS_AFTER_SUCCESS = 10  # robosuite's collector ends an episode once success has held this many more steps
 
@@ -27,6 +29,7 @@ class EpisodeResult:
     steps: int
     wall_time: float
     ended_by: str  # "success", "horizon", "reset", "quit"
+    review: str = ""  # with review: "kept" or "discarded" by the operator
 
 
 @dataclass
@@ -43,6 +46,8 @@ class LoopStatus:
     behind: bool = False  # the last 20 steps were each late
     episodes_kept: int = 0
     messages: list[str] = field(default_factory=list)
+    reviewing: bool = False  # the episode has ended and waits to be kept or discarded
+    note: str = ""  # a short notice, e.g. "rewound to 3.2 s"
 
 
 class Recorder(Protocol):
@@ -51,6 +56,7 @@ class Recorder(Protocol):
     def begin(self, env: TeleopEnv, seed: int | None) -> None: ...
     def record(self, action: np.ndarray) -> None: ...
     def observe(self) -> None: ...
+    def rewind(self, steps: int) -> None: ...  # drop every step from ``steps`` on
     def end(self, result: EpisodeResult) -> bool: ...
 
 
@@ -60,12 +66,22 @@ class Display(Protocol):
     def render(self, status: LoopStatus) -> bool: ...
 
 
+class Reviewer(Protocol):
+    """A display that also takes the keep/discard decision of a reviewed episode (the viewer's keys)."""
+
+    def decision(self) -> bool | None: ...  # True keep, False discard, None not yet; asking consumes it
+
+
 class Session:
     """Runs episodes of ``env`` driven by ``device``, like robosuite's demonstration collector.
 
     Each episode: reset, teleoperate, and once the task succeeds run ``STEPS_AFTER_SUCCESS``
     more steps. The device's RESET ends an episode early, QUIT ends the session (finished
-    episodes are kept), PAUSE freezes the simulation while input is still read.
+    episodes are kept), PAUSE freezes the simulation while input is still read, REWIND goes
+    back one second (see :mod:`mjteleop.rewind`). With ``review`` a finished episode is held
+    until the operator keeps it (gripper button, or Enter in the viewer) or discards it (reset
+    button, Backspace); rewinding from there takes the episode up again. ``rumble`` sends the
+    device the events of :mod:`mjteleop.feedback` each step.
     """
 
     def __init__(
@@ -76,6 +92,8 @@ class Session:
         recorder: Recorder | None = None,
         display: Display | None = None,
         log: TextIO | None = None,
+        review: bool = False,
+        rumble: bool = True,
     ) -> None:
         self.env = env
         self.device = device
@@ -87,6 +105,9 @@ class Session:
         self.quit = False
         self._said_behind = False
         self._action = np.zeros(7)
+        self.review = review
+        self.rewinder = Rewinder(env, device)
+        self.sensor = FeedbackSensor(env) if rumble else None
 
     def run(self, episodes: int | None, seed: int | None = 0) -> list[EpisodeResult]:
         """Run ``episodes`` episodes (None: until quit) with seeds ``seed``, ``seed + 1``, ..."""
@@ -98,9 +119,11 @@ class Session:
             if result.ended_by == "quit" and result.steps == 0:
                 break
             results.append(result)
-            kept = self.recorder.end(result) if self.recorder is not None else False
+            reviewed = result.review == "discarded"
+            kept = self.recorder.end(result) if self.recorder is not None and not reviewed else False
             self.status.episodes_kept += int(kept)
-            note = ", kept" if kept else (", discarded" if self.recorder is not None else "")
+            note = ", kept" if kept else (", discarded" if self.recorder is not None or reviewed else "")
+            note += " in review" if result.review else ""
             print(
                 f"episode {index}: {'success' if result.success else 'failure'} in {result.steps} steps "
                 f"({result.ended_by}{note})",
@@ -114,17 +137,34 @@ class Session:
         """One episode: until the task has held success for ``STEPS_AFTER_SUCCESS`` more steps, the
         horizon, a reset or quit."""
         env, device, status, action = self.env, self.device, self.status, self._action
+        rewinder, sensor = self.rewinder, self.sensor
         obs = env.reset(seed)
         device.reset()
+        rewinder.begin()
+        if sensor is not None:
+            sensor.begin()
         if self.recorder is not None:
             self.recorder.begin(env, seed)
         status.episode, status.step, status.success, status.paused = index, 0, False, False
+        status.note = ""
         limiter = RateLimiter(self.max_fr, warn=False) if self.max_fr > 0 else None
         start = time.perf_counter()
-        held, ended_by, late_steps = 0, "horizon", 0
-        while env.steps < env.task.horizon:
+        held, ended_by, late_steps, review = 0, "horizon", 0, ""
+        while True:
             tick = time.perf_counter()
-            command = device.read(obs)
+            rewinder.capture(held)
+            if env.steps >= env.task.horizon or held > STEPS_AFTER_SUCCESS:
+                ended_by = "success" if held > STEPS_AFTER_SUCCESS else "horizon"
+                if not self.review:
+                    break
+                review = self._review()
+                if review != "rewind":
+                    break
+                review = ""
+                command = device.command
+                command.events = Event.REWIND
+            else:
+                command = device.read(obs)
             events = command.events
             if events & Event.QUIT:
                 self.quit, ended_by = True, "quit"
@@ -134,7 +174,16 @@ class Session:
                 break
             if events & Event.PAUSE:
                 status.paused = not status.paused
-            if not status.paused:
+            if events & Event.REWIND:
+                held = rewinder.rewind().held
+                obs = env.obs
+                if self.recorder is not None:
+                    self.recorder.rewind(env.steps)
+                if sensor is not None:
+                    sensor.sense(held > 0)  # the restored moment's conditions are not new events
+                status.step, status.success = env.steps, held > 0
+                status.note = f"rewound to {env.steps * env.control_dt:.1f} s"
+            elif not status.paused:
                 if command.target is None:
                     action[:6] = command.twist
                 else:  # absolute target: step (and record) the delta that brings the IK target there
@@ -148,11 +197,10 @@ class Session:
                 status.step = env.steps
                 held = held + 1 if env.success() else 0  # like robosuite: success must hold, not blink
                 status.success = held > 0
+                if sensor is not None:
+                    device.feedback(sensor.sense(status.success))
             if self.display is not None and not self.display.render(status):
                 self.quit, ended_by = True, "quit"
-                break
-            if held > STEPS_AFTER_SUCCESS:
-                ended_by = "success"
                 break
             work = time.perf_counter() - tick
             status.loop_time = work if status.loop_time == 0.0 else status.loop_time + 0.1 * (work - status.loop_time)
@@ -167,4 +215,38 @@ class Session:
                           "running slower than real time (said once)", file=sys.stderr, flush=True)
             elapsed = time.perf_counter() - start
             status.realtime_factor = env.steps * env.control_dt / elapsed if elapsed > 0 else 0.0
-        return EpisodeResult(index, seed, status.success, env.steps, time.perf_counter() - start, ended_by)
+        return EpisodeResult(index, seed, status.success, env.steps, time.perf_counter() - start, ended_by, review)
+
+    def _review(self) -> str:
+        """Hold the finished episode until the operator decides: "kept", "discarded" or "rewind".
+
+        The device's gripper button keeps, its reset button discards, its rewind button takes the
+        episode up again; the viewer's Enter and Backspace keep and discard. Quitting keeps nothing.
+        """
+        device, status, display = self.device, self.status, self.display
+        status.reviewing = True
+        print(f"episode {status.episode}: review: keep (gripper button, Enter) or discard (reset button, Backspace)",
+              file=self.log or sys.stdout, flush=True)
+        gripper = device.command.gripper
+        limiter = RateLimiter(20.0, warn=False)
+        try:
+            while True:
+                command = device.read(self.env.obs)
+                if command.events & (Event.QUIT | Event.RESET):
+                    self.quit = bool(command.events & Event.QUIT)
+                    return "discarded"
+                if command.events & Event.REWIND:
+                    return "rewind"
+                if command.gripper != gripper:
+                    command.gripper = gripper  # the button press decided; the episode's gripper stays
+                    return "kept"
+                decision = display.decision() if hasattr(display, "decision") else None
+                if decision is not None:
+                    return "kept" if decision else "discarded"
+                if display is not None and not display.render(status):
+                    self.quit = True
+                    return "discarded"
+                limiter.sleep()
+        finally:
+            status.reviewing = False
+

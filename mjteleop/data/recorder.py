@@ -220,6 +220,7 @@ class HDF5Recorder:
         self._model_file = ""
         self._params = "{}"
         self._start = 0.0
+        self._rewinds = 0
 
     def _prepare(self, overwrite: bool) -> int:
         """Create the file, or check the existing one; returns the next demo number."""
@@ -262,6 +263,7 @@ class HDF5Recorder:
         self._model_file = env.episode_xml()
         self._params = json.dumps(env.params)
         self._start = time.perf_counter()
+        self._rewinds = 0
         self._buffer.begin(env)
 
     def record(self, action: np.ndarray) -> None:
@@ -271,6 +273,11 @@ class HDF5Recorder:
     def observe(self) -> None:
         """The observation, reward and success after the step."""
         self._buffer.observe(self._env)
+
+    def rewind(self, steps: int) -> None:
+        """The episode went back to step ``steps``: drop every step recorded from there on."""
+        self._buffer.steps = min(self._buffer.steps, steps)
+        self._rewinds += 1
 
     def end(self, result: EpisodeResult) -> bool:
         """Append the episode if it is kept; returns whether it was."""
@@ -285,6 +292,7 @@ class HDF5Recorder:
             "device": self.device,
             "ended_by": result.ended_by,
             "wall_time": time.perf_counter() - self._start,
+            "rewinds": self._rewinds,  # times the operator went back; the rewound steps are not in the demo
             "mujoco_version": mujoco.__version__,
             "mjteleop_version": self.header.repository_version,
         }

@@ -3,14 +3,42 @@
 from __future__ import annotations
 
 import abc
+import math
 from collections.abc import Mapping
 
 import numpy as np
 
-from mjteleop.command import Command
+from mjteleop.command import Command, Feedback
 from mjteleop.errors import MjteleopError
 
 Observation = Mapping[str, np.ndarray]
+
+
+REPEAT_DELAY = 0.4  # s a held repeating button waits before it fires again, then again each period
+REPEAT_PERIOD = 0.25  # s
+
+
+class HoldRepeat:
+    """Fires again while a button stays held (rewind: hold to keep going back), like key auto-repeat."""
+
+    def __init__(self, delay: float = REPEAT_DELAY, period: float = REPEAT_PERIOD) -> None:
+        self.delay = delay
+        self.period = period
+        self._next = math.inf
+
+    def pressed(self, now: float) -> None:
+        """The button went down at ``now`` (its first firing is the press itself)."""
+        self._next = now + self.delay
+
+    def fires(self, held: bool, now: float) -> bool:
+        """Whether a button that is ``held`` at ``now`` fires a repeat."""
+        if not held:
+            self._next = math.inf
+            return False
+        if now < self._next:
+            return False
+        self._next = now + self.period
+        return True
 
 
 class DeviceError(MjteleopError):
@@ -42,6 +70,20 @@ class Device(abc.ABC):
 
     def close(self) -> None:
         """Release the hardware; safe to call twice."""
+
+    def snapshot(self) -> object:
+        """What this device's next commands depend on, for rewind: here the gripper command.
+
+        Devices that integrate their input (filters, scripted phases) keep more.
+        """
+        return self.command.gripper
+
+    def restore(self, state: object) -> None:
+        """Go back to a :meth:`snapshot` taken earlier in this episode."""
+        self.command.gripper = float(state)  # type: ignore[arg-type]
+
+    def feedback(self, feedback: Feedback) -> None:
+        """Events to feel this step (rumble); devices without haptics ignore them."""
 
     @property
     def connected(self) -> bool:

@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from mjteleop.command import Command, Event
+from mjteleop.command import Command, Event, Feedback
 from mjteleop.devices import sdl
-from mjteleop.devices.device import Device, DeviceError, Observation
+from mjteleop.devices.device import Device, DeviceError, HoldRepeat, Observation
 from mjteleop.devices.gamepad_mapping import (
     ACTIONS,
     NINTENDO_TYPES,
@@ -41,7 +42,8 @@ _AXIS_SCALE = 1.0 / 32767.0
 # Some drivers report a trigger at a placeholder (SDL: half travel) until it is first touched:
 # a trigger whose first reading is above this counts as released until it moves this far.
 _TRIGGER_TOUCH = 0.02
-_ACTION_EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT, "switch_arm": Event.SWITCH_ARM}
+_ACTION_EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT, "switch_arm": Event.SWITCH_ARM,
+                  "rewind": Event.REWIND}
 _EVENT_TYPES = [
     pygame.CONTROLLERDEVICEADDED,
     pygame.CONTROLLERDEVICEREMOVED,
@@ -57,6 +59,14 @@ _EVENT_TYPES = [
     pygame.JOYBUTTONDOWN,
     pygame.JOYBUTTONUP,
 ]
+
+# (low-frequency motor, high-frequency motor, ms) per event, strongest first: one pulse per step.
+PULSES = (
+    ("success", (1.0, 1.0, 300)),
+    ("grasp", (0.7, 0.0, 120)),
+    ("leash", (0.0, 0.6, 80)),
+    ("joint_limit", (0.4, 0.8, 150)),
+)
 
 _LABELS = {
     "xbox": {"a": "A", "b": "B", "x": "X", "y": "Y", "back": "Back", "guide": "Guide",
@@ -182,6 +192,11 @@ class Gamepad(Device):
         self._negative = np.array([_INPUT_INDEX.get(bindings.axes[c].negative, _NONE) for c in TWIST])
         self._scale = np.array([_signed_gain(bindings.axes[c]) for c in TWIST])
         self._actions = {SDL_BUTTONS[b]: a for a, b in bindings.buttons.items() if b}
+        self.rumble_strength = self.mapping.rumble
+        self.pulses = 0  # rumble pulses sent so far
+        rewind = bindings.buttons.get("rewind")
+        self._rewind_input = _INPUT_INDEX[rewind] if rewind else _NONE
+        self._rewind_repeat = HoldRepeat()
         self._inputs = np.zeros(len(_INPUTS) + 1)
         self._positive_part = np.zeros(6)
         self._negative_part = np.zeros(6)
@@ -208,12 +223,25 @@ class Gamepad(Device):
             command.twist[:] = 0.0
             return command
         self._sample(self._pad)
+        if self._rewind_repeat.fires(self._inputs[self._rewind_input] > 0.5, time.monotonic()):
+            command.events |= Event.REWIND
         np.take(self._inputs, self._source, out=self._positive_part)
         np.take(self._inputs, self._negative, out=self._negative_part)
         np.subtract(self._positive_part, self._negative_part, out=self._positive_part)
         self._positive_part *= self._scale
         self._set_twist(self._positive_part[:3], self._positive_part[3:])
         return command
+
+    def feedback(self, feedback: Feedback) -> None:
+        """One rumble pulse for the strongest event of this step; pads without rumble: nothing."""
+        strength = self.rumble_strength
+        if self._pad is None or strength <= 0.0 or not feedback.any():
+            return
+        for event, (low, high, ms) in PULSES:
+            if getattr(feedback, event):
+                self._pad.rumble(low * strength, high * strength, ms)
+                self.pulses += 1
+                return
 
     def close(self) -> None:
         """Close the controller; SDL itself stays up for other users in the process."""
@@ -242,7 +270,7 @@ class Gamepad(Device):
             effect, opposite = _EFFECTS[component]
             rows.append((f"{positive} / {negative}", f"{effect} / {opposite}"))
         effects = {"gripper": "toggle gripper", "reset": "reset episode", "pause": "pause",
-                   "quit": "quit", "switch_arm": "switch arm"}
+                   "quit": "quit", "switch_arm": "switch arm", "rewind": "rewind 1 s (hold: keep rewinding)"}
         for action in ACTIONS:
             button = self.mapping.bindings.buttons[action]
             if button:
@@ -276,6 +304,8 @@ class Gamepad(Device):
             self.command.gripper = -self.command.gripper
         elif action is not None:
             self.command.events |= _ACTION_EVENTS[action]
+            if action == "rewind":
+                self._rewind_repeat.pressed(time.monotonic())
 
     def _sample(self, pad: controller.Controller) -> None:
         """Fill the input vector: shaped sticks and triggers, then buttons as 0/1."""

@@ -5,6 +5,7 @@ so a mapping means the same physical control on every OS and driver; there are n
 indices anywhere. A file overrides a base mapping field by field, for example::
 
     expo = 0.5
+    rumble = 0.6
     [axes.z]
     source = "dpup"
     negative = "dpdown"
@@ -56,7 +57,7 @@ SDL_BUTTONS: dict[str, int] = {
     "dpright": 14,
 }
 TWIST = ("x", "y", "z", "roll", "pitch", "yaw")
-ACTIONS = ("gripper", "reset", "pause", "quit", "switch_arm")
+ACTIONS = ("gripper", "reset", "pause", "quit", "switch_arm", "rewind")
 NINTENDO_TYPES = frozenset({"switchpro", "joyconleft", "joyconright", "joyconpair"})
 
 
@@ -90,6 +91,7 @@ class GamepadMapping:
     deadzone: float = 0.1
     trigger_deadzone: float = 0.05
     expo: float = 0.3
+    rumble: float = 1.0  # strength of the haptic pulses, 0 (off) .. 1
 
     @classmethod
     def xbox(cls) -> GamepadMapping:
@@ -115,7 +117,7 @@ class GamepadMapping:
         """This mapping with the overrides from a TOML or JSON file applied."""
         data = read_mapping_file(path)
         where = Path(path).name
-        shaping = {"deadzone": (0.0, 0.95), "trigger_deadzone": (0.0, 0.95), "expo": (0.0, 1.0)}
+        shaping = {"deadzone": (0.0, 0.95), "trigger_deadzone": (0.0, 0.95), "expo": (0.0, 1.0), "rumble": (0.0, 1.0)}
         _check_keys(data, {"axes", "buttons", *shaping}, where, "")
         values = {}
         for key, (low, high) in shaping.items():
@@ -137,7 +139,7 @@ _XBOX_AXES = {
     "pitch": AxisBinding("righty", invert=True),  # stick forward tips the tool forward/down
     "yaw": AxisBinding("rightx", invert=True),  # stick right turns clockwise seen from above
 }
-_XBOX_BUTTONS = {"gripper": "x", "reset": "y", "pause": "start", "quit": "back", "switch_arm": ""}
+_XBOX_BUTTONS = {"gripper": "x", "reset": "y", "pause": "start", "quit": "back", "switch_arm": "", "rewind": "dpleft"}
 
 
 def read_mapping_file(path: str | Path) -> dict[str, Any]:

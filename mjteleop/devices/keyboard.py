@@ -15,6 +15,7 @@ Home / End             move up (+z) / down
 Shift + those keys     rotate about the same axis (+ / -, right-handed)
 Enter                  toggle gripper
 9 / 8 / 7 / F12        reset episode / pause / switch arm / quit
+6                      rewind 1 s (hold: keep rewinding)
 =====================  =================================================
 
 A mapping file (same format as the gamepad's, ``[axes]`` and ``[buttons]`` tables) rebinds
@@ -25,11 +26,12 @@ character, optionally prefixed ``shift+``.
 from __future__ import annotations
 
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
 from mjteleop.command import Command, Event
-from mjteleop.devices.device import Device, DeviceError, Observation
+from mjteleop.devices.device import Device, DeviceError, HoldRepeat, Observation
 from mjteleop.devices.gamepad_mapping import (
     ACTIONS,
     TWIST,
@@ -46,7 +48,8 @@ SPECIAL_KEYS = frozenset({
     *(f"f{i}" for i in range(1, 21)),
 })
 SHIFT_KEYS = frozenset({"shift", "shift_l", "shift_r"})
-_ACTION_EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT, "switch_arm": Event.SWITCH_ARM}
+_ACTION_EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT, "switch_arm": Event.SWITCH_ARM,
+                  "rewind": Event.REWIND}
 
 DEFAULT_BINDINGS = Bindings(
     axes={
@@ -57,7 +60,7 @@ DEFAULT_BINDINGS = Bindings(
         "pitch": AxisBinding("shift+delete", negative="shift+page_down"),
         "yaw": AxisBinding("shift+home", negative="shift+end"),
     },
-    buttons={"gripper": "enter", "reset": "9", "pause": "8", "quit": "f12", "switch_arm": "7"},
+    buttons={"gripper": "enter", "reset": "9", "pause": "8", "quit": "f12", "switch_arm": "7", "rewind": "6"},
 )
 
 
@@ -110,6 +113,9 @@ class Keyboard(Device):
         ]
         self._actions = {_split(k)[0]: a for a, k in self.key_bindings.buttons.items() if k}
         self._held: set[str] = set()
+        rewind = self.key_bindings.buttons.get("rewind")
+        self._rewind_key = _split(rewind)[0] if rewind else ""
+        self._rewind_repeat = HoldRepeat()
         self._toggles = 0
         self._events = Event.NONE
         self._lock = threading.Lock()
@@ -131,6 +137,8 @@ class Keyboard(Device):
                     self._angular[i - 3] = value
             toggles, self._toggles = self._toggles, 0
             command.events, self._events = self._events, Event.NONE
+            if self._rewind_repeat.fires(self._rewind_key in held, time.monotonic()):
+                command.events |= Event.REWIND
         if toggles % 2:
             command.gripper = -command.gripper
         self._set_twist(self._linear, self._angular)
@@ -168,7 +176,7 @@ class Keyboard(Device):
             effect, opposite = effects[component]
             rows.append((f"{positive} / {negative}", f"{effect} / {opposite}"))
         labels = {"gripper": "toggle gripper", "reset": "reset episode", "pause": "pause",
-                  "quit": "quit", "switch_arm": "switch arm"}
+                  "quit": "quit", "switch_arm": "switch arm", "rewind": "rewind 1 s (hold: keep rewinding)"}
         for action in ACTIONS:
             key = self.key_bindings.buttons[action]
             if key:
@@ -188,6 +196,8 @@ class Keyboard(Device):
                 self._toggles += 1
             elif action is not None:
                 self._events |= _ACTION_EVENTS[action]
+                if action == "rewind":
+                    self._rewind_repeat.pressed(time.monotonic())
 
     def _on_release(self, key: Any) -> None:
         name = _key_name(key)

@@ -105,6 +105,16 @@ class ScriptedExpert(Device):
         self._phase_steps = 0
         self._anchor = None  # the TCP position where the current phase started
 
+    def snapshot(self) -> object:
+        """Phase, its step count and anchor, the noise generator and the gripper."""
+        anchor = None if self._anchor is None else self._anchor.copy()
+        return self.phase, self._phase_steps, anchor, self._rng.bit_generator.state, self.command.gripper
+
+    def restore(self, state: object) -> None:
+        self.phase, self._phase_steps, anchor, rng, self.command.gripper = state  # type: ignore[misc]
+        self._anchor = None if anchor is None else anchor.copy()
+        self._rng.bit_generator.state = rng
+
     @property
     def phase_name(self) -> str:
         """Name of the current phase (for status and tests)."""

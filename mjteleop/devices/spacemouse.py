@@ -97,6 +97,9 @@ def open_spacemouse() -> tuple[HidDevice, str]:
     return handle, name
 
 
+REWIND_KEY = "6"  # not a MuJoCo viewer key
+
+
 class SpaceMouse(Device):
     """A 3Dconnexion 6-DoF mouse: push/pull the cap to move, tilt/twist it to rotate.
 
@@ -126,11 +129,12 @@ class SpaceMouse(Device):
         self._linear = np.zeros(3)
         self._angular = np.zeros(3)
         self._buttons = 0
+        self._pending = Event.NONE  # viewer key presses since the last read
 
     def read(self, observation: Observation) -> Command:
         """Drain every pending HID report, then map the latest axes into the twist."""
         command = self.command
-        command.events = Event.NONE
+        command.events, self._pending = self._pending, Event.NONE
         if self._hid is None:
             return command
         try:
@@ -178,7 +182,15 @@ class SpaceMouse(Device):
             ("twist cap counter-clockwise / clockwise", "yaw about +z / opposite"),
             ("left button", "toggle gripper"),
             ("right button", "reset episode"),
+            (REWIND_KEY, "rewind 1 s (a key in the viewer window)"),
         ]
+
+    def key_pressed(self, key: str) -> bool:
+        """The viewer key that rewinds (the cap has only two buttons, both taken)."""
+        if key != REWIND_KEY:
+            return False
+        self._pending |= Event.REWIND
+        return True
 
     def _apply(self, report: HidReport) -> None:
         if report.translation is not None:

@@ -50,6 +50,7 @@ class PoseTarget:
         self._tmp_quat = np.zeros(4)
         self._goal = np.zeros(3)
         self._goal_quat = np.zeros(4)
+        self.at_leash = False  # the last apply_leash pulled the position back
 
     def reset(self, position: np.ndarray, quat: np.ndarray, base_rotation: np.ndarray) -> None:
         """Put the target on the given world pose; twists are read in the base frame given by
@@ -113,7 +114,8 @@ class PoseTarget:
         offset = self._vec
         np.subtract(self.position, tcp_pos, out=offset)
         dist = math.sqrt(offset @ offset)
-        if dist > self.leash.distance:
+        self.at_leash = dist > self.leash.distance
+        if self.at_leash:
             offset *= self.leash.distance / dist
             np.add(tcp_pos, offset, out=self.position)
         mujoco.mju_subQuat(offset, self.quat, tcp_quat)
@@ -122,6 +124,15 @@ class PoseTarget:
             offset *= self.leash.angle / angle
             self.quat[:] = tcp_quat
             mujoco.mju_quatIntegrate(self.quat, offset, 1.0)
+
+    def snapshot(self) -> np.ndarray:
+        """The pose (xyz + wxyz) the future depends on, for rewind; :meth:`restore` puts it back."""
+        return np.concatenate((self.position, self.quat))
+
+    def restore(self, state: np.ndarray) -> None:
+        """Go back to a pose taken by :meth:`snapshot` (the base frame is fixed within an episode)."""
+        self.position[:] = state[:3]
+        self.quat[:] = state[3:]
 
     def _clip_to_workspace(self) -> None:
         np.minimum(self.position, self.workspace.upper, out=self.position)

@@ -108,6 +108,15 @@ class DifferentialIK:
         self.configuration.integrate_inplace(delta / self.dt, self.dt)
         return self.joint_targets
 
+    def snapshot(self) -> tuple[np.ndarray, int]:
+        """The IK configuration (its last joint targets) and failure count, for rewind."""
+        return self.configuration.q.copy(), self.failures
+
+    def restore(self, state: tuple[np.ndarray, int]) -> None:
+        """Go back to a configuration taken by :meth:`snapshot`."""
+        q, self.failures = state
+        self.configuration.update(q)
+
     def _lower_bound(self, rows: int) -> np.ndarray:
         """mink's inequalities are one-sided (G dq <= h); daqp wants a lower bound too."""
         if self._lower is None or self._lower.size != rows:

@@ -70,6 +70,15 @@ class TeleopIK:
         self.target.apply_leash(tcp_pos, self.tcp_quat)
         return self.solver.solve(self.target.position, self.target.quat)
 
+    def snapshot(self) -> tuple:
+        """Target pose and solver configuration: the IK's whole state, for rewind."""
+        return self.target.snapshot(), self.solver.snapshot()
+
+    def restore(self, state: tuple) -> None:
+        """Go back to a state taken by :meth:`snapshot`."""
+        self.target.restore(state[0])
+        self.solver.restore(state[1])
+
     def _read_tcp(self, data: mujoco.MjData) -> np.ndarray:
         """The TCP's world position (a view); its orientation goes into ``tcp_quat``."""
         position, rotation = self.arm.frame_pose(data)

@@ -159,6 +159,29 @@ class JointDriver(abc.ABC):
                 self.advance()
                 mujoco.mj_step(model, data)
 
+    def snapshot(self) -> tuple:
+        """The ramp the next controls depend on, for rewind (``data.ctrl`` is in the physics state).
+
+        A driver that reads forces without computing them first (RK4) also keeps the forces the
+        last step left behind, since the physics state does not hold them.
+        """
+        forces = None
+        if self.state_dependent and not self._fresh_forces:
+            dofs = self.arm.dof_adr
+            forces = (self.data.qfrc_bias[dofs].copy(), self.data.qfrc_gravcomp[dofs].copy())
+        return self._previous.copy(), self._ramp.copy(), self._velocity.copy(), self._next, forces
+
+    def restore(self, state: tuple) -> None:
+        """Go back to a ramp taken by :meth:`snapshot`, after the physics state was restored."""
+        previous, ramp, velocity, self._next, forces = state
+        self._previous[:] = previous
+        self._ramp[:] = ramp
+        self._velocity[:] = velocity
+        if forces is not None:
+            dofs = self.arm.dof_adr
+            self.data.qfrc_bias[dofs] = forces[0]
+            self.data.qfrc_gravcomp[dofs] = forces[1]
+
     def _set_ctrl(self, values: np.ndarray) -> None:
         if self._ctrl is not None:
             self._ctrl[:] = values

@@ -210,6 +210,18 @@ class MarkerDevice(Device):
         else:
             self.command.events |= self._EVENTS[action]
 
+    def snapshot(self) -> object:
+        """Gripper, jaw state and the tracking-error integrator."""
+        goal = None if self._goal is None else self._goal.copy()
+        return self.command.gripper, self._jaw_state, goal
+
+    def restore(self, state: object) -> None:
+        """Back to an earlier moment; the tool in the hand was not rewound, so the filters, the rate
+        limiter and the anchor start afresh from its next pose (the arm does not jump to it)."""
+        self.command.gripper, self._jaw_state, goal = state  # type: ignore[misc]
+        self._goal = None if goal is None else goal.copy()
+        self._restart()
+
     def reset(self) -> None:
         super().reset()
         self._pressed.clear()

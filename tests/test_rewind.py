@@ -1,0 +1,169 @@
+"""Rewind and retake: episodes rewound at random moments replay bit-exactly from their actions, the
+rewound steps are not in the file, and rewinding past the start stops at step 0."""
+
+from __future__ import annotations
+
+import io
+import re
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from mjteleop.cli import main
+from mjteleop.command import Command, Event
+from mjteleop.data.recorder import HDF5Recorder
+from mjteleop.devices.device import Device, Observation
+from mjteleop.devices.scripted import ScriptedExpert
+from mjteleop.env import TeleopEnv
+from mjteleop.session import Session
+from mjteleop.sim.assets import model_path
+from mjteleop.sim.compose import compose, load_robot_spec
+from mjteleop.sim.robot import Robot
+
+TORQUE_ARM = Path(__file__).parent / "models" / "torque_arm.xml"
+MISTAKE = 0.9  # the y twist of a slip: no retaken step ever sends it
+MISTAKE_STEPS = 12
+
+
+class ClumsyOperator(Device):
+    """The scripted expert, except that at chosen steps it slips sideways for a while and then
+    presses rewind; after a rewind it carries on as the expert would have."""
+
+    name = "clumsy"
+
+    def __init__(self, expert: ScriptedExpert, slips: list[int], rewind_at: list[int] | None = None) -> None:
+        super().__init__()
+        self.expert = expert
+        self.slips = list(slips)  # read counts at which a slip starts
+        self.rewind_at = set(rewind_at or [])  # extra read counts that press rewind
+        self.reads = 0
+        self.slipping = 0
+        self.rewinds = 0
+        self.mistaken: list[np.ndarray] = []  # the actions of the steps that were rewound
+
+    def read(self, observation: Observation) -> Command:
+        self.reads += 1
+        command = self.expert.read(observation)
+        self.command.twist[:] = command.twist
+        self.command.gripper = command.gripper
+        self.command.events = Event.NONE
+        if self.slips and self.reads == self.slips[0]:
+            self.slips.pop(0)
+            self.slipping = MISTAKE_STEPS
+        if self.slipping:
+            self.slipping -= 1
+            self.command.twist[1] = MISTAKE
+            if self.slipping == 0:
+                self.command.events = Event.REWIND
+        if self.reads in self.rewind_at:
+            self.command.events = Event.REWIND
+        if self.command.events & Event.REWIND:
+            self.rewinds += 1
+        return self.command
+
+    def reset(self) -> None:
+        super().reset()
+        self.expert.reset()
+
+    def snapshot(self) -> object:
+        return self.expert.snapshot()
+
+    def restore(self, state: object) -> None:
+        self.expert.restore(state)
+
+
+def _torque_env(task: str) -> TeleopEnv:
+    scene = compose(model_path(task), load_robot_spec(TORQUE_ARM), "tcp")
+    return TeleopEnv(task, robot=Robot("torque_arm", "robot0_tcp"), scene=scene)
+
+
+def _record(env: TeleopEnv, device: Device, path: Path, seed: int) -> tuple[Session, list]:
+    recorder = HDF5Recorder(path, env, device="scripted", keep_failed=True)
+    try:
+        session = Session(env, device, max_fr=0, recorder=recorder, log=io.StringIO())
+        results = session.run(1, seed=seed)
+    finally:
+        recorder.close()
+    return session, results
+
+
+@pytest.mark.parametrize("task,robot", [("lift", "panda"), ("stack", "panda"), ("lift", "torque_arm"), ("stack", "torque_arm")])
+def test_three_rewinds_at_random_moments_replay_with_divergence_zero(task, robot, tmp_path, capsys):
+    seed = {"lift": 5, "stack": 2}[task]
+    env = TeleopEnv(task) if robot == "panda" else _torque_env(task)
+    rng = np.random.default_rng([len(task), len(robot)])
+    # three slips at random moments, each starting 3..15 reads after the last one was rewound
+    slips = np.cumsum(rng.integers(3, 16, size=3) + [0, MISTAKE_STEPS + 1, MISTAKE_STEPS + 1])
+    operator = ClumsyOperator(ScriptedExpert(task, seed=seed), [int(s) for s in slips])
+    env.task.horizon = 400
+    path = tmp_path / "rewound.hdf5"
+    _, results = _record(env, operator, path, seed)
+    assert operator.rewinds == 3 and operator.slips == []
+    with h5py.File(path, "r") as f:
+        demo = f["data/demo_1"]
+        actions = demo["actions"][()]
+        assert demo.attrs["rewinds"] == 3
+        assert demo.attrs["num_samples"] == len(actions) == results[0].steps
+        # every slip step went back out: no kept action carries the slip's sideways twist
+        assert not np.any(actions[:, 1] == MISTAKE)
+        # the file's physics states are one continuous timeline: strictly increasing time, 0.05 s apart
+        times = demo["states"][:, 0]
+        assert np.allclose(np.diff(times), env.control_dt, atol=1e-9) and times[0] == 0.0
+    capsys.readouterr()
+    assert main(["replay", str(path), "--mode", "actions", "--render", "none"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^max state divergence: 0$", out, re.MULTILINE), out
+    if robot == "panda":
+        assert results[0].success  # the expert, restored with the scene, still finishes the task
+
+
+def test_rewinding_past_the_start_stops_at_step_zero(tmp_path, capsys):
+    env = TeleopEnv("lift")
+    # presses rewind at reads 6, 7 and 8 (only 5 steps done): each lands on step 0
+    operator = ClumsyOperator(ScriptedExpert("lift", seed=1), [], rewind_at=[6, 7, 8])
+    path = tmp_path / "start.hdf5"
+    session, results = _record(env, operator, path, seed=1)
+    assert session.status.note == "rewound to 0.0 s"
+    reference = TeleopEnv("lift")
+    reference.reset(1)
+    with h5py.File(path, "r") as f:
+        demo = f["data/demo_1"]
+        assert demo.attrs["rewinds"] == 3
+        assert np.array_equal(demo["states"][0, 1:], np.r_[reference.data.qpos, reference.data.qvel])
+        assert demo["states"][0, 0] == 0.0 and results[0].success
+    capsys.readouterr()
+    assert main(["replay", str(path), "--render", "none"]) == 0
+    assert capsys.readouterr().out.strip().endswith("max state divergence: 0")
+
+
+def test_rewind_restores_the_ik_target_driver_gripper_and_success_counter():
+    env = TeleopEnv("lift")
+    expert = ScriptedExpert("lift", seed=0)
+    session = Session(env, expert, max_fr=0, log=io.StringIO())
+    rewinder = session.rewinder
+    obs = env.reset(0)
+    expert.reset()
+    rewinder.begin()
+    saved = {}
+    for step in range(60):
+        rewinder.capture(held=step)
+        if step == 15:
+            saved = {"target": env.ik.target.snapshot(), "q": env.ik.solver.configuration.q.copy(),
+                     "ctrl": env.data.ctrl.copy(), "gripper": expert.command.gripper, "phase": expert.phase}
+        command = expert.read(obs)
+        obs = env.step(np.r_[command.twist, command.gripper])
+    assert (expert.phase, expert.command.gripper) != (saved["phase"], saved["gripper"])
+    rewinder.capture(held=60)  # as the session does before each read
+    moment = rewinder.rewind(presses=2)
+    assert env.steps == 20 and moment.held == 20 and len(rewinder.moments) == 21
+    assert rewinder.rewind().held == 0 and env.steps == 0
+    for step in range(15):
+        rewinder.capture(held=step)
+        command = expert.read(env.obs)
+        env.step(np.r_[command.twist, command.gripper])
+    assert np.array_equal(env.ik.target.snapshot(), saved["target"])
+    assert np.array_equal(env.ik.solver.configuration.q, saved["q"])
+    assert np.array_equal(env.data.ctrl, saved["ctrl"])
+    assert (expert.command.gripper, expert.phase) == (saved["gripper"], saved["phase"])

@@ -12,6 +12,7 @@ from mjteleop.command import Feedback
 from mjteleop.env import TeleopEnv
 
 JOINT_MARGIN = 0.05  # rad (or m) from a joint limit that counts as near it
+BLOCKED_STEP = 0.005  # m: a TCP moving less than this per step while the target is at the leash end is blocked
 
 
 class FeedbackSensor:
@@ -28,10 +29,13 @@ class FeedbackSensor:
         self._low = arm.joint_range[limited, 0] + joint_margin
         self._high = arm.joint_range[limited, 1] - joint_margin
         self._last = Feedback()
+        self._tcp = np.zeros(3)
+        self._moved = np.zeros(3)
 
     def begin(self) -> None:
         """A new episode: nothing is going on yet."""
         self._last = Feedback()
+        self._tcp[:] = self.env.obs["robot0_eef_pos"]
 
     def grasping(self) -> bool:
         """True when every finger touches one and the same movable geom (robosuite's grasp test)."""
@@ -49,9 +53,14 @@ class FeedbackSensor:
     def sense(self, success: bool) -> Feedback:
         """This step's events (True only where the condition has just begun)."""
         q = self.env.data.qpos[self._qpos_adr]
+        tcp = self.env.obs["robot0_eef_pos"]
+        np.subtract(tcp, self._tcp, out=self._moved)
+        self._tcp[:] = tcp
+        # at the leash end while moving fast is only the arm lagging; at it and (nearly) still is pressing
+        blocked = self.env.ik.target.at_leash and float(self._moved @ self._moved) < BLOCKED_STEP**2
         now = Feedback(
             grasp=self.grasping(),
-            leash=self.env.ik.target.at_leash,
+            leash=blocked,
             joint_limit=bool(np.any(q < self._low) or np.any(q > self._high)),
             success=success,
         )

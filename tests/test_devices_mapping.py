@@ -54,7 +54,7 @@ def test_toml_and_json_give_the_same_mapping(tmp_path):
     assert axes["roll"] == AxisBinding("rightshoulder")
     assert axes["x"] == base.bindings.axes["x"]
     assert dict(from_toml.bindings.buttons) == {
-        "gripper": "a", "reset": "b", "pause": "start", "quit": "", "switch_arm": "rightstick"}
+        "gripper": "a", "reset": "b", "pause": "start", "quit": "", "switch_arm": "rightstick", "rewind": "dpleft"}
 
 
 def test_defaults_match_the_documented_xbox_layout():
@@ -68,7 +68,7 @@ def test_defaults_match_the_documented_xbox_layout():
     assert axes["pitch"] == AxisBinding("righty", invert=True)
     assert axes["yaw"] == AxisBinding("rightx", invert=True)
     assert dict(mapping.bindings.buttons) == {
-        "gripper": "x", "reset": "y", "pause": "start", "quit": "back", "switch_arm": ""}
+        "gripper": "x", "reset": "y", "pause": "start", "quit": "back", "switch_arm": "", "rewind": "dpleft"}
 
 
 @pytest.mark.parametrize("controller_type", ["switchpro", "joyconpair", "joyconleft", "joyconright"])
@@ -86,7 +86,7 @@ def test_other_pads_use_sdl_positions_as_is(controller_type):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("deadzon = 0.2", "m.toml: unknown key deadzon (expected one of axes, buttons, deadzone, expo, trigger_deadzone)"),
+        ("deadzon = 0.2", "m.toml: unknown key deadzon (expected one of axes, buttons, deadzone, expo, rumble, trigger_deadzone)"),
         ("[axes.forward]\nsource = 'lefty'", "m.toml: unknown key axes.forward (expected one of pitch, roll, x, y, yaw, z)"),
         ("[axes.x]\nsign = -1", "m.toml: unknown key axes.x.sign (expected one of gain, invert, negative, source)"),
         ("[axes.x]\nsource = 'leftz'", "m.toml: axes.x.source: unknown input 'leftz'"),
@@ -100,7 +100,7 @@ def test_other_pads_use_sdl_positions_as_is(controller_type):
         ("axes = {x = 'lefty'}", "m.toml: axes.x: must be a table"),
         ("deadzone = 1.5", "m.toml: deadzone: 1.5 is outside [0.0, 0.95]"),
         ("expo = -0.1", "m.toml: expo: -0.1 is outside [0.0, 1.0]"),
-        ("[buttons]\ngrip = 'x'", "m.toml: unknown key buttons.grip (expected one of gripper, pause, quit, reset, switch_arm)"),
+        ("[buttons]\ngrip = 'x'", "m.toml: unknown key buttons.grip (expected one of gripper, pause, quit, reset, rewind, switch_arm)"),
         ("[buttons]\nreset = 'leftx'", "m.toml: buttons.reset: unknown button 'leftx'"),
         ("[buttons]\nreset = 'x'", "m.toml: buttons.reset: 'x' is already bound to gripper"),
         ("[buttons]\npause = ['start']", "m.toml: buttons.pause: must be a string"),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+from collections.abc import Callable
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
@@ -19,6 +20,9 @@ from mjteleop.devices import sdl  # noqa: E402
 from mjteleop.devices.gamepad_mapping import SDL_AXES, SDL_BUTTONS  # noqa: E402
 
 _GAMECONTROLLER = 1  # SDL_JOYSTICK_TYPE_GAMECONTROLLER
+_RUMBLE_SLOT = 2  # callbacks: Update, SetPlayerIndex, Rumble, RumbleTriggers, SetLED, SendEffect
+# int Rumble(void *userdata, Uint16 low_frequency_rumble, Uint16 high_frequency_rumble)
+RUMBLE_CALLBACK = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_uint16, ctypes.c_uint16)
 _NAXES, _NBUTTONS, _NHATS = 6, 15, 1
 
 
@@ -72,7 +76,8 @@ class VirtualGamepad:
     ``joystick_type`` 1 is SDL_JOYSTICK_TYPE_GAMECONTROLLER (mapped automatically); another
     type, such as 4 (flight stick) with a vendor SDL does not know, gives a joystick with no
     controller mapping. ``vendor_id``/``product_id`` make SDL see a specific pad (0x054C/0x0CE6 is a DualSense,
-    0x057E/0x2009 a Switch Pro), which sets the SDL controller type. Axis values are SDL's
+    0x057E/0x2009 a Switch Pro), which sets the SDL controller type. ``rumble`` makes it a pad with
+    rumble motors: SDL calls it with both motor strengths on every rumble change. Axis values are SDL's
     joystick ints (-32768..32767); triggers rest at -32768 (SDL maps them to 0..32767).
     """
 
@@ -82,6 +87,7 @@ class VirtualGamepad:
         vendor_id: int = 0x045E,
         product_id: int = 0x028E,
         joystick_type: int = _GAMECONTROLLER,
+        rumble: Callable[[int, int], None] | None = None,
     ):
         self.name = name
         self.joystick_type = joystick_type
@@ -89,6 +95,8 @@ class VirtualGamepad:
         self.product_id = product_id
         self._handle: int | None = None
         self.instance_id = -1
+        # SDL calls this with the motor strengths (0..65535) of each rumble, and (0, 0) when it ends
+        self._rumble = None if rumble is None else RUMBLE_CALLBACK(lambda _userdata, low, high: rumble(low, high) or 0)
 
     def attach(self) -> VirtualGamepad:
         """Plug the pad in (SDL posts the device-added events); sticks centred, triggers released."""
@@ -97,6 +105,8 @@ class VirtualGamepad:
         lib = _lib()
         desc = _Desc(version=1, type=self.joystick_type, naxes=_NAXES, nbuttons=_NBUTTONS, nhats=_NHATS,
                      vendor_id=self.vendor_id, product_id=self.product_id, name=self.name.encode())
+        if self._rumble is not None:
+            desc.callbacks[_RUMBLE_SLOT] = ctypes.cast(self._rumble, ctypes.c_void_p)
         index = lib.SDL_JoystickAttachVirtualEx(ctypes.byref(desc))
         if index < 0:
             raise RuntimeError(f"SDL_JoystickAttachVirtualEx failed: {lib.SDL_GetError().decode()}")

@@ -52,6 +52,8 @@ def _task_command(args: argparse.Namespace) -> int:
     from mjteleop.env import TeleopEnv
     from mjteleop.session import Session
 
+    if args.review and mode != "native":
+        raise UsageError("--review holds each finished episode in the viewer: use it with --render native")
     scene, robot = _robot(args)
     if args.device == "mouse":
         from mjteleop.display.drag_target import drag_target_scene
@@ -79,7 +81,8 @@ def _task_command(args: argparse.Namespace) -> int:
         display = open_display(mode, env, device, camera=args.camera, video=args.video)
         for control, effect in device.bindings():
             print(f"  {control:<28} {effect}")
-        session = Session(env, device, max_fr=args.max_fr, recorder=recorder, display=display)
+        session = Session(env, device, max_fr=args.max_fr, recorder=recorder, display=display, review=args.review,
+                          rumble=not args.no_rumble)
         results = session.run(args.episodes, args.seed)
     finally:
         if display is not None:
@@ -159,6 +162,9 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--ee-site", default=None, metavar="NAME", help="the end-effector site of the --robot-xml arm")
     p.add_argument("--out", default=None, metavar="FILE.hdf5", help="record demonstrations (robosuite/robomimic HDF5); appends to an existing file")
     p.add_argument("--keep-failed", action="store_true", help="also keep episodes that did not succeed")
+    p.add_argument("--review", action="store_true",
+                   help="hold each finished episode in the viewer: keep it (gripper button, Enter) or discard it (reset button, Backspace)")
+    p.add_argument("--no-rumble", action="store_true", help="no haptic pulses on game controllers that have rumble")
     p.add_argument("--overwrite", action="store_true", help="replace --out instead of appending to it")
     p.add_argument("--cameras", default=None, metavar="CAM,...", help="also record camera images, e.g. agentview,robot0_eye_in_hand")
     p.add_argument("--image-size", type=_positive_int, default=84, metavar="PX", help="camera image height and width (default 84)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Protocol, TextIO
+from typing import Protocol, TextIO, runtime_checkable
 
 import numpy as np
 from loop_rate_limiters import RateLimiter
@@ -16,6 +16,7 @@ from mjteleop.env import TeleopEnv
 from mjteleop.feedback import FeedbackSensor
 from mjteleop.rewind import Rewinder
 
+NOTE_SECONDS = 2.0  # how long a notice such as "rewound to 3.2 s" stays on screen
 STEPS_AFTER_SUCCESS = 10  # robosuite's collector ends an episode once success has held this many more steps
 
 
@@ -66,6 +67,7 @@ class Display(Protocol):
     def render(self, status: LoopStatus) -> bool: ...
 
 
+@runtime_checkable
 class Reviewer(Protocol):
     """A display that also takes the keep/discard decision of a reviewed episode (the viewer's keys)."""
 
@@ -149,7 +151,7 @@ class Session:
         status.note = ""
         limiter = RateLimiter(self.max_fr, warn=False) if self.max_fr > 0 else None
         start = time.perf_counter()
-        held, ended_by, late_steps, review = 0, "horizon", 0, ""
+        held, ended_by, late_steps, review, note_time = 0, "horizon", 0, "", 0.0
         while True:
             tick = time.perf_counter()
             rewinder.capture(held)
@@ -182,7 +184,7 @@ class Session:
                 if sensor is not None:
                     sensor.sense(held > 0)  # the restored moment's conditions are not new events
                 status.step, status.success = env.steps, held > 0
-                status.note = f"rewound to {env.steps * env.control_dt:.1f} s"
+                status.note, note_time = f"rewound to {env.steps * env.control_dt:.1f} s", time.monotonic()
             elif not status.paused:
                 if command.target is None:
                     action[:6] = command.twist
@@ -199,6 +201,8 @@ class Session:
                 status.success = held > 0
                 if sensor is not None:
                     device.feedback(sensor.sense(status.success))
+            if status.note and time.monotonic() - note_time > NOTE_SECONDS:
+                status.note = ""
             if self.display is not None and not self.display.render(status):
                 self.quit, ended_by = True, "quit"
                 break
@@ -225,12 +229,18 @@ class Session:
         """
         device, status, display = self.device, self.status, self.display
         status.reviewing = True
-        print(f"episode {status.episode}: review: keep (gripper button, Enter) or discard (reset button, Backspace)",
-              file=self.log or sys.stdout, flush=True)
         gripper = device.command.gripper
         limiter = RateLimiter(20.0, warn=False)
+        asked = False
         try:
             while True:
+                if display is not None and not display.render(status):
+                    self.quit = True
+                    return "discarded"
+                if not asked:  # once the display shows the question
+                    print(f"episode {status.episode}: review: keep (gripper button, Enter) or discard "
+                          "(reset button, Backspace)", file=self.log or sys.stdout, flush=True)
+                    asked = True
                 command = device.read(self.env.obs)
                 if command.events & (Event.QUIT | Event.RESET):
                     self.quit = bool(command.events & Event.QUIT)
@@ -240,12 +250,9 @@ class Session:
                 if command.gripper != gripper:
                     command.gripper = gripper  # the button press decided; the episode's gripper stays
                     return "kept"
-                decision = display.decision() if hasattr(display, "decision") else None
+                decision = display.decision() if isinstance(display, Reviewer) else None
                 if decision is not None:
                     return "kept" if decision else "discarded"
-                if display is not None and not display.render(status):
-                    self.quit = True
-                    return "discarded"
                 limiter.sleep()
         finally:
             status.reviewing = False

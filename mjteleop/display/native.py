@@ -6,7 +6,7 @@ into the viewer's ``user_scn`` and syncs. The viewer shows a copy of the simulat
 each frame, so nothing done in the window (dragging the mouse target, pushing a body, the
 viewer's reset or sliders) changes the simulation: only the device does, through its actions. The status text goes to the viewer from a small thread,
 because ``set_texts`` waits for the viewer to draw a frame (~0.2 s with a software renderer). The session's only own key is
-F9 (help); every other key press goes to the device's ``key_pressed`` (the mouse and marker
+F9 (help), and Enter / Backspace while an episode waits for review (keep / discard); every other key press goes to the device's ``key_pressed`` (the mouse and marker
 devices use it). Closing the window
 ends the session.
 """
@@ -27,7 +27,7 @@ from mjteleop.display import DisplayError
 from mjteleop.display.camera import camera_id
 from mjteleop.display.drag_target import DragTarget
 from mjteleop.display.markers import TargetMarkers
-from mjteleop.display.overlay import HELP_KEY, help_columns, status_columns
+from mjteleop.display.overlay import DISCARD_KEY, HELP_KEY, KEEP_KEY, help_columns, status_columns
 from mjteleop.env import TeleopEnv
 from mjteleop.session import LoopStatus
 
@@ -126,6 +126,8 @@ class NativeViewer:
         self._episode = -1
         self._marker = np.zeros(7)
         self._names = _key_names()
+        self._reviewing = False
+        self._decision: bool | None = None  # set by Enter / Backspace during a review
         self.handle = mujoco.viewer.launch_passive(
             env.model, self.view, key_callback=self._on_key, show_left_ui=False, show_right_ui=False
         )
@@ -148,6 +150,7 @@ class NativeViewer:
         handle = self.handle
         if not handle.is_running():
             return False
+        self._reviewing = status.reviewing
         with handle.lock():
             self._mirror(status.episode)
             scene = handle.user_scn
@@ -179,6 +182,11 @@ class NativeViewer:
             mujoco.mj_kinematics(model, view)  # the marker is drawn where it was dragged
         self._episode = episode
 
+    def decision(self) -> bool | None:
+        """Keep (Enter, True) or discard (Backspace, False) of the episode under review, once; None if neither."""
+        decision, self._decision = self._decision, None
+        return decision
+
     def close(self) -> None:
         """Close the window and wait for the viewer's threads; safe to call twice."""
         self.texts.close()
@@ -192,5 +200,7 @@ class NativeViewer:
         name = self._names.get(code)
         if name == HELP_KEY.lower():
             self.show_help = not self.show_help
+        elif self._reviewing and name in (KEEP_KEY.lower(), DISCARD_KEY.lower()):
+            self._decision = name == KEEP_KEY.lower()
         elif name is not None:
             self.device.key_pressed(name)

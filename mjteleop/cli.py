@@ -206,7 +206,11 @@ def _replay_command(args: argparse.Namespace) -> int:
     prepare_gl("offscreen" if args.video else mode)  # before MuJoCo is imported
     from mjteleop.data.replay import Replayer
 
-    replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera)
+    if args.overlay and args.video is None:
+        raise UsageError("--overlay writes text into the --video frames: add --video OUT.mp4")
+    if args.video is not None and mode == "native":
+        raise UsageError("--video renders offscreen, the scrubbable viewer is --render native: choose one")
+    replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera, overlay=args.overlay)
     try:
         results = replayer.run(args.demo)
     finally:
@@ -245,6 +249,7 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
                    help="viewer window, offscreen renderer, or nothing (default: native; offscreen with --video)")
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="write the replay to this video")
     p.add_argument("--camera", default=None, metavar="NAME", help="camera of the offscreen video (default: frontview)")
+    p.add_argument("--overlay", action="store_true", help="write task, demo, step and success into the --video frames")
     p = commands.add_parser("info", help="table of the demonstrations in a file")
     p.set_defaults(func=_info_command)
     p.add_argument("file", metavar="FILE.hdf5")

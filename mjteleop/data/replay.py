@@ -8,7 +8,6 @@ physics state in turn (robosuite's playback). Both report the largest state diff
 
 from __future__ import annotations
 
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -39,6 +38,7 @@ from mjteleop.sim.robot import Robot
 from mjteleop.sim.scene import Scene
 
 MODES = ("states", "actions")
+SCRUB_STATE = mujoco.mjtState.mjSTATE_INTEGRATION  # what the replay viewer keeps of each step
 VIDEO_CAMERA = "frontview"  # robosuite's default render camera
 VIDEO_HEIGHT, VIDEO_WIDTH = 480, 640
 DEFAULT_CONTROL_FREQ = 20.0
@@ -61,48 +61,25 @@ class Screen(Protocol):
     def close(self) -> None: ...
 
 
-class _Viewer:
-    """The passive MuJoCo viewer, synced once per control step at the recorded rate."""
-
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, control_freq: float) -> None:
-        from loop_rate_limiters import RateLimiter
-
-        from mjteleop.display.native import DEFAULT_VIEW, check_display
-
-        check_display()
-        import mujoco.viewer
-
-        before = set(threading.enumerate())
-        self.handle = mujoco.viewer.launch_passive(model, data, show_left_ui=False, show_right_ui=False)
-        self._thread = next((t for t in threading.enumerate() if t not in before), None)
-        with self.handle.lock():
-            for key, value in DEFAULT_VIEW.items():
-                setattr(self.handle.cam, key, value)
-        self.limiter = RateLimiter(control_freq, warn=False)
-
-    def show(self, data: mujoco.MjData) -> bool:
-        if not self.handle.is_running():
-            return False
-        self.handle.sync()
-        self.limiter.sleep()
-        return self.handle.is_running()
-
-    def close(self) -> None:
-        self.handle.close()
-        if self._thread is not None:  # a viewer thread left running hangs the interpreter's exit
-            self._thread.join(timeout=10.0)
-
-
 class _Film:
-    """Offscreen frames from one camera, appended to a video when there is one."""
+    """Offscreen frames from one camera, appended to a video when there is one, with the text
+    overlay (task, demo, step, success) when asked."""
 
-    def __init__(self, model: mujoco.MjModel, camera: str, video: VideoWriter | None) -> None:
+    def __init__(self, model: mujoco.MjModel, camera: str, video: VideoWriter | None,
+                 overlay: Callable[[int], list[str]] | None = None) -> None:
         self.renderer = CameraRenderer(model, [camera], VIDEO_HEIGHT, VIDEO_WIDTH, shadows=True)
         self.frames = self.renderer.frames()
         self.video = video
+        self.overlay = overlay
+        self.step = 0
 
     def show(self, data: mujoco.MjData) -> bool:
         self.renderer.render(data, self.frames)
+        if self.overlay is not None:
+            from mjteleop.display.text import draw_text
+
+            draw_text(self.frames[0], self.overlay(self.step))
+        self.step += 1
         if self.video is not None:
             self.video.append(self.frames[0])
         return True
@@ -111,11 +88,39 @@ class _Film:
         self.renderer.close()
 
 
+class _Tape:
+    """Keeps the full integration state of every step shown (for the replay viewer's scrubbing)."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        self.states: list[np.ndarray] = []
+
+    def show(self, data: mujoco.MjData) -> bool:
+        state = np.empty(mujoco.mj_stateSize(self.model, SCRUB_STATE))
+        mujoco.mj_getState(self.model, data, state, SCRUB_STATE)
+        self.states.append(state)
+        return True
+
+    def close(self) -> None:
+        pass
+
+
+@dataclass
+class Trajectory:
+    """One replayed demonstration, every step of it: what the replay viewer scrubs through."""
+
+    result: ReplayResult
+    model: mujoco.MjModel
+    states: np.ndarray  # (steps + 1, S) mj_getState(SCRUB_STATE): before each action, then after the last
+    success: np.ndarray  # (steps + 1,) the task succeeds in that state
+    flags: int = SCRUB_STATE
+
+
 class Replayer:
     """Replays the demonstrations of one file (opened read-only: replay never changes it)."""
 
     def __init__(self, path: str | Path, mode: str = "actions", render: str = "none", video: str | Path | None = None,
-                 camera: str | None = None) -> None:
+                 camera: str | None = None, overlay: bool = False) -> None:
         if mode not in MODES:
             raise DataError(f"unknown replay mode {mode!r}; choose one of: {', '.join(MODES)}")
         self.path = Path(path)
@@ -126,6 +131,8 @@ class Replayer:
         self.names = demo_names(self.file)
         self.control_freq = _control_freq(self.file)
         self.video = VideoWriter(video, fps=self.control_freq) if video is not None else None
+        self.overlay = overlay
+        self.task = str(read_json_attr(self.file, "env_info").get("env_name", "")) if overlay else ""
 
     def run(self, demo: str | None = None, log: TextIO | None = None) -> list[ReplayResult]:
         """Replay ``demo`` (default: every demo in order); prints one line per demo to ``log``
@@ -133,6 +140,12 @@ class Replayer:
         names = [demo] if demo is not None else self.names
         if not names:
             raise DataError(f"{self.path}: no demonstrations to replay")
+        if demo is not None and demo not in self.names:
+            read_demo(self.file, demo)  # the layout's one-line error for a missing demo
+        if self.render == "native":
+            from mjteleop.display.replay_viewer import ReplayViewer
+
+            return ReplayViewer(self, names, log).run()
         results = []
         for name in names:
             result = self.replay(name)
@@ -142,6 +155,14 @@ class Replayer:
 
     def replay(self, name: str) -> ReplayResult:
         """Replay one demonstration."""
+        return self._replay(name, None)[0]
+
+    def trajectory(self, name: str) -> Trajectory:
+        """Replay one demonstration headless, keeping every step's state for the replay viewer."""
+        result, model, tape, success = self._replay(name, _Tape)
+        return Trajectory(result, model, np.array(tape.states), np.array(success))
+
+    def _replay(self, name: str, tape_type: type[_Tape] | None) -> tuple[ReplayResult, mujoco.MjModel, _Tape | None, list[bool]]:
         demo = read_demo(self.file, name)
         start = time.perf_counter()
         if self.mode == "actions":
@@ -152,20 +173,25 @@ class Replayer:
         else:
             model, data = demo.scene.model, demo.scene.data
             step = lambda i: None
-        screens = self._screens(model, data)
+        success = _success_flags(self.file[DATA][name], len(demo.actions))
+        tape = tape_type(model) if tape_type is not None else None
+        screens = [tape] if tape is not None else self._screens(model, name, len(demo.actions), success)
         try:
             steps, divergence = _play(model, data, demo, self.mode, step, screens)
+            if tape is not None:
+                tape.show(data)  # and the state after the last action
         finally:
             for screen in screens:
                 screen.close()
-        return ReplayResult(name, steps, divergence, time.perf_counter() - start)
+        return ReplayResult(name, steps, divergence, time.perf_counter() - start), model, tape, success
 
-    def _screens(self, model: mujoco.MjModel, data: mujoco.MjData) -> list[Screen]:
+    def _screens(self, model: mujoco.MjModel, name: str, steps: int, success: list[bool]) -> list[Screen]:
         screens: list[Screen] = []
-        if self.render == "native":
-            screens.append(_Viewer(model, data, self.control_freq))
         if self.render == "offscreen" or self.video is not None:
-            screens.append(_Film(model, self.camera, self.video))
+            overlay = None
+            if self.overlay:
+                overlay = lambda i: [self.task, f"{name}   step {i} / {steps}", f"success: {'yes' if success[i] else 'no'}"]  # noqa: E731
+            screens.append(_Film(model, self.camera, self.video, overlay))
         return screens
 
     def close(self) -> None:
@@ -194,6 +220,18 @@ def _play(model: mujoco.MjModel, data: mujoco.MjData, demo: Demo, mode: str, ste
             break
         step(i)
     return steps, float(worst)
+
+
+def _success_flags(group: h5py.Group, steps: int) -> list[bool]:
+    """Whether the task succeeds before each action and after the last one, from the recorded dones
+    (robomimic's done: the next state succeeds); the first state counts as no success."""
+    dones = group.get("dones")
+    if not isinstance(dones, h5py.Dataset) or dones.shape != (steps,):
+        return [False] * (steps + 1)
+    dones = dones[()]
+    flags = [False] + [bool(d) for d in dones]
+    flags[-1] = flags[-1] and (steps < 2 or bool(dones[-2]))  # the last done is set on every trajectory end
+    return flags
 
 
 def _control_freq(f: h5py.File) -> float:

@@ -1,0 +1,167 @@
+"""The operator's tools in a real viewer window under Xvfb, driven by real key presses: review before
+keeping, and the replay viewer you can scrub."""
+
+from __future__ import annotations
+
+import io
+import queue
+import re
+import subprocess
+import sys
+import threading
+import time
+
+import h5py
+import imageio.v3 as iio
+import numpy as np
+import pytest
+from data_files import record
+from test_display_native import Screen, xserver  # noqa: F401  (the fixture, shared)
+
+from mjteleop.cli import main
+from mjteleop.data.recorder import HDF5Recorder
+from mjteleop.devices.scripted import ScriptedExpert
+from mjteleop.env import TeleopEnv
+from mjteleop.session import Session
+
+
+@pytest.fixture
+def screen(xserver, tmp_path):  # noqa: F811
+    return Screen(xserver, tmp_path)
+
+
+class Lines:
+    """A subprocess's stdout, line by line, as it comes."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.seen: list[str] = []
+        self._queue: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=self._pump, args=(proc,), daemon=True).start()
+
+    def _pump(self, proc: subprocess.Popen) -> None:
+        for line in proc.stdout:
+            self._queue.put(line.rstrip("\n"))
+
+    def wait_for(self, pattern: str, timeout: float = 90.0) -> str:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                line = self._queue.get(timeout=0.5)
+            except queue.Empty:
+                continue
+            self.seen.append(line)
+            if re.search(pattern, line):
+                return line
+        raise AssertionError(f"no line matching {pattern!r} in:\n" + "\n".join(self.seen))
+
+
+def _press(screen: Screen, window, key: str) -> None:
+    wid, _, _, width, height = window
+    screen.run("xdotool", "mousemove", "--window", str(wid), str(width // 2), str(height // 2))
+    screen.run("xdotool", "key", key)
+
+
+def test_review_keeps_one_episode_and_discards_the_next_with_real_keys(screen, tmp_path):
+    out = tmp_path / "reviewed.hdf5"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "mjteleop", "lift", "--device", "scripted", "--review", "--episodes", "2",
+         "--seed", "4", "--max-fr", "40", "--out", str(out)],
+        env=screen.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        window = screen.wait_for_window(proc)
+        lines = Lines(proc)
+        lines.wait_for(r"^episode 0: review")
+        time.sleep(0.5)
+        shot = screen.shot(window)
+        _press(screen, window, "Return")
+        lines.wait_for(r"^episode 0: success in \d+ steps \(success, kept in review\)")
+        lines.wait_for(r"^episode 1: review")
+        _press(screen, window, "BackSpace")
+        lines.wait_for(r"^episode 1: success in \d+ steps \(success, discarded in review\)")
+        proc.wait(timeout=60)
+        err = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    with h5py.File(out, "r") as f:
+        demos = sorted(f["data"].keys())
+        assert demos == ["demo_1"]
+        assert f["data/demo_1"].attrs["seed"] == 4  # the kept one is the first episode
+    assert shot.std() > 20  # the held episode was on screen while waiting
+
+
+@pytest.fixture(scope="module")
+def two_demos(tmp_path_factory):
+    path = tmp_path_factory.mktemp("scrub") / "two.hdf5"
+    assert record(path, episodes=2, seed=0) == 0
+    return path
+
+
+def test_replay_viewer_pauses_steps_back_five_and_forward_five(screen, two_demos):
+    proc = subprocess.Popen([sys.executable, "-m", "mjteleop", "replay", str(two_demos), "--render", "native"],
+                            env=screen.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        window = screen.wait_for_window(proc)
+        lines = Lines(proc)
+        lines.wait_for(r"^demo_1: \d+ steps, max divergence 0 ")
+        _press(screen, window, "space")
+        paused = int(re.search(r"step (\d+) / \d+ paused", lines.wait_for(r"^demo_1: step \d+ / \d+ paused")).group(1))
+        for _ in range(8):  # a few steps in, so that five back stays inside the demo
+            screen.run("xdotool", "key", "Right")
+        start = paused + 8
+        lines.wait_for(rf"^demo_1: step {start} / \d+ paused")
+        time.sleep(1.0)
+        at_start = screen.shot(window)
+        for k in range(1, 6):
+            screen.run("xdotool", "key", "Left")
+            lines.wait_for(rf"^demo_1: step {start - k} / \d+ paused")
+        time.sleep(1.0)
+        back = screen.shot(window)
+        for k in range(4, -1, -1):
+            screen.run("xdotool", "key", "Right")
+            lines.wait_for(rf"^demo_1: step {start - k} / \d+ paused")
+        time.sleep(1.0)
+        again = screen.shot(window)
+        screen.close(window[0], proc)
+        lines.wait_for(r"^max state divergence: 0$")
+        err = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    moved = (np.abs(back - at_start).max(axis=2) > 30).mean()
+    same = (np.abs(again - at_start).max(axis=2) > 30).mean()
+    print(f"\nscrub: {moved:.2%} of the window changed 5 steps back, {same:.3%} after 5 forward again")
+    assert moved > 0.002  # five steps back shows another moment (arm and step text)
+    assert same < 0.0005  # and five forward shows the very same one again
+
+
+def test_video_overlay_shows_the_step_number_changing(tmp_path, capsys):
+    path = tmp_path / "short.hdf5"
+    env = TeleopEnv("lift")
+    env.task.horizon = 8  # a short episode keeps the software-rendered video quick
+    recorder = HDF5Recorder(path, env, device="scripted", keep_failed=True)
+    try:
+        Session(env, ScriptedExpert("lift", seed=2), max_fr=0, recorder=recorder, log=io.StringIO()).run(1, seed=2)
+    finally:
+        recorder.close()
+    plain, marked = tmp_path / "plain.mp4", tmp_path / "marked.mp4"
+    assert main(["replay", str(path), "--video", str(plain)]) == 0
+    assert main(["replay", str(path), "--video", str(marked), "--overlay"]) == 0
+    assert capsys.readouterr().out.strip().endswith("max state divergence: 0")
+    with_text, without = iio.imread(marked).astype(int), iio.imread(plain).astype(int)
+    assert len(with_text) == len(without) == 8
+    box = (slice(0, 70), slice(0, 200))  # the overlay's top-left text box: task, demo and step, success
+    step_row = (slice(28, 50), slice(0, 200))  # the "demo_1   step i / 8" line
+    bright = lambda frame, region: int((frame[region].min(axis=2) > 180).sum())  # noqa: E731
+    assert all(bright(f, box) > 100 for f in with_text)  # white text in every frame
+    assert all(bright(f, box) == 0 for f in without)  # none without --overlay
+    changes = [int((np.abs(a[step_row] - b[step_row]).max(axis=2) > 60).sum()) for a, b in zip(with_text, with_text[1:])]
+    print(f"\noverlay: step-number pixels changed between frames: {changes}")
+    assert all(c > 15 for c in changes)  # the step number changes on every frame
+    task_row = (slice(0, 26), slice(0, 200))
+    assert all(int((np.abs(a[task_row] - b[task_row]).max(axis=2) > 60).sum()) < 5 for a, b in zip(with_text, with_text[1:]))

@@ -42,7 +42,7 @@ def test_default_bindings_avoid_every_viewer_key():
     used = {b.source for b in DEFAULT_BINDINGS.axes.values()}
     used |= {b.negative for b in DEFAULT_BINDINGS.axes.values()}
     used |= set(DEFAULT_BINDINGS.buttons.values()) - {""}
-    assert len(used) == 17
+    assert len(used) == 18  # 12 motion keys (6 + shift), gripper, reset, pause, switch arm, quit, rewind
     assert used.isdisjoint(taken)
     assert {k.removeprefix("shift+") for k in used}.isdisjoint(taken)
 

@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 import h5py
+import imageio.v3 as iio
 import numpy as np
 import pytest
 
@@ -167,3 +168,56 @@ def test_rewind_restores_the_ik_target_driver_gripper_and_success_counter():
     assert np.array_equal(env.ik.solver.configuration.q, saved["q"])
     assert np.array_equal(env.data.ctrl, saved["ctrl"])
     assert (expert.command.gripper, expert.phase) == (saved["gripper"], saved["phase"])
+
+
+def test_the_video_shows_the_kept_timeline_only(tmp_path):
+    from mjteleop.display.offscreen import OffscreenVideo
+
+    videos = []
+    for slips in ([], [4, 18]):
+        env = TeleopEnv("lift")
+        env.task.horizon = 25  # short: the software renderer takes ~0.2 s a frame
+        operator = ClumsyOperator(ScriptedExpert("lift", seed=6), slips)
+        path = tmp_path / f"slips{len(slips)}.mp4"
+        display = OffscreenVideo(env, path, width=320, height=240)
+        try:
+            result = Session(env, operator, max_fr=0, display=display, log=io.StringIO()).run_episode(0, seed=6)
+        finally:
+            display.close()
+        assert operator.rewinds == len(slips) and operator.reads >= result.steps + len(slips) * MISTAKE_STEPS
+        videos.append((result.steps, iio.imread(path)))
+    (steps, clean), (rewound_steps, rewound) = videos
+    assert steps == rewound_steps == len(clean) == len(rewound)
+    # the operator who slipped twice and rewound made the very video of the one who never slipped
+    assert np.array_equal(clean, rewound)
+
+
+def test_the_xbox_rewind_button_fires_on_press_and_repeats_while_held():
+    import time
+
+    from virtual_gamepad import VirtualGamepad
+
+    from mjteleop.devices.device import REPEAT_DELAY, REPEAT_PERIOD
+    from mjteleop.devices.gamepad import Gamepad
+
+    with VirtualGamepad() as pad:
+        device = Gamepad()
+        try:
+            assert ("D-pad left", "rewind 1 s (hold: keep rewinding)") in device.bindings()
+            pad.press("dpleft")
+            start = time.monotonic()
+            fired = []
+            while time.monotonic() - start < REPEAT_DELAY + 3.5 * REPEAT_PERIOD:
+                if device.read({}).events & Event.REWIND:
+                    fired.append(time.monotonic() - start)
+                time.sleep(0.01)
+            pad.release("dpleft")
+            after = [device.read({}).events for _ in range(3)]
+            time.sleep(REPEAT_DELAY)
+            after += [device.read({}).events]
+        finally:
+            device.close()
+    # the press itself, then one repeat per period after the delay: 1 + 4 in this window
+    assert fired[0] < 0.05 and len(fired) == 5, fired
+    assert abs(fired[1] - REPEAT_DELAY) < 0.05 and all(abs(b - a - REPEAT_PERIOD) < 0.05 for a, b in zip(fired[1:], fired[2:]))
+    assert after == [Event.NONE] * 4  # released: no more

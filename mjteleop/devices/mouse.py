@@ -21,8 +21,8 @@ from mjteleop.devices.device import Device, Observation
 
 # Viewer keys, named as mjteleop.display.native names them; the same as the keyboard's defaults
 # and none of them a MuJoCo viewer key.
-KEYS = {"enter": "gripper", "9": "reset", "8": "pause", "f12": "quit"}
-_EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT}
+KEYS = {"enter": "gripper", "9": "reset", "8": "pause", "f12": "quit", "6": "rewind"}
+_EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT, "rewind": Event.REWIND}
 
 
 class MouseTarget(Device):
@@ -81,4 +81,5 @@ class MouseTarget(Device):
             ("double-click the ball", "select it again after selecting something else"),
             ("Enter", "toggle gripper"),
             ("9 / 8 / F12", "reset episode / pause / quit"),
+            ("6", "rewind 1 s"),
         ]

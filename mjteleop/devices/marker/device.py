@@ -48,8 +48,9 @@ class MarkerDevice(Device):
         "9": ("reset", "reset the episode"),
         "8": ("pause", "pause"),
         "f12": ("quit", "quit"),
+        "6": ("rewind", "rewind 1 s"),
     }
-    _EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT}
+    _EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT, "rewind": Event.REWIND}
 
     def __init__(
         self,

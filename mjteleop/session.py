@@ -109,7 +109,8 @@ class Session:
         self._action = np.zeros(7)
         self.review = review
         self.rewinder = Rewinder(env, device)
-        self.sensor = FeedbackSensor(env) if rumble else None
+        feels = type(device).feedback is not Device.feedback  # only devices with haptics get events
+        self.sensor = FeedbackSensor(env) if rumble and feels else None
 
     def run(self, episodes: int | None, seed: int | None = 0) -> list[EpisodeResult]:
         """Run ``episodes`` episodes (None: until quit) with seeds ``seed``, ``seed + 1``, ..."""

@@ -131,10 +131,12 @@ def test_rumble_strength_from_the_mapping_file_and_no_rumble(tmp_path, rumble_pa
         soft.feedback(Feedback(grasp=True))
         low, high = motors.pulses()[-1][1:]
         assert high == 0 and abs(low - 0.5 * GRASP[0]) <= 1
+        env = TeleopEnv("lift")
+        assert Session(env, soft).sensor is not None
+        assert Session(env, soft, rumble=False).sensor is None  # --no-rumble
+        assert Session(env, ScriptedExpert("lift")).sensor is None  # no haptics, no events computed
     finally:
         soft.close()
-    env = TeleopEnv("lift")
-    assert Session(env, ScriptedExpert("lift"), rumble=False).sensor is None
 
 
 def test_a_pad_without_rumble_motors_feels_nothing_and_says_nothing(capsys):

@@ -165,3 +165,14 @@ def test_video_overlay_shows_the_step_number_changing(tmp_path, capsys):
     assert all(c > 15 for c in changes)  # the step number changes on every frame
     task_row = (slice(0, 26), slice(0, 200))
     assert all(int((np.abs(a[task_row] - b[task_row]).max(axis=2) > 60).sum()) < 5 for a, b in zip(with_text, with_text[1:]))
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["lift", "--device", "scripted", "--review", "--render", "none"], "--review holds each finished episode in the viewer"),
+    (["replay", "missing.hdf5", "--overlay", "--render", "none"], "--overlay writes text into the --video frames"),
+    (["replay", "missing.hdf5", "--video", "x.mp4", "--render", "native"], "--video renders offscreen"),
+])
+def test_operator_flag_mistakes_are_one_line_exit_2(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err

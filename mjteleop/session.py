@@ -163,12 +163,10 @@ class Session:
                 review = self._review()
                 if review != "rewind":
                     break
-                review = ""
-                command = device.command
-                command.events = Event.REWIND
+                review, command, events = "", device.command, Event.REWIND  # taken up again: back 1 s
             else:
                 command = device.read(obs)
-            events = command.events
+                events = command.events
             if events & Event.QUIT:
                 self.quit, ended_by = True, "quit"
                 break
@@ -233,6 +231,8 @@ class Session:
         gripper = device.command.gripper
         limiter = RateLimiter(20.0, warn=False)
         asked = False
+        if isinstance(display, Reviewer):
+            display.decision()  # a key pressed before this review does not decide it
         try:
             while True:
                 if display is not None and not display.render(status):
@@ -251,7 +251,7 @@ class Session:
                 if command.gripper != gripper:
                     command.gripper = gripper  # the button press decided; the episode's gripper stays
                     return "kept"
-                decision = display.decision() if isinstance(display, Reviewer) else None
+                decision = display.decision() if isinstance(display, Reviewer) else None  # Enter / Backspace
                 if decision is not None:
                     return "kept" if decision else "discarded"
                 limiter.sleep()

@@ -326,3 +326,23 @@ def test_works_in_the_focused_mujoco_viewer_without_touching_it(x_window):
     assert report["seen"]["Return"][1] == 1.0
     events = [report["seen"][k][2] for k in ("9", "8", "7", "F12")]
     assert events == [Event.RESET.value, Event.PAUSE.value, Event.SWITCH_ARM.value, Event.QUIT.value]
+
+
+def test_rewind_key_fires_on_press_and_repeats_while_held(x_window, keyboard):
+    from mjteleop.devices.device import REPEAT_DELAY, REPEAT_PERIOD
+
+    xdotool("keydown", "6")
+    start = time.perf_counter()
+    fired = []
+    while time.perf_counter() - start < REPEAT_DELAY + 2.5 * REPEAT_PERIOD:
+        if keyboard.read({}).events & Event.REWIND:
+            fired.append(time.perf_counter() - start)
+        time.sleep(0.005)
+    xdotool("keyup", "6")
+    time.sleep(CONTROL_DT)
+    keyboard.read({})
+    time.sleep(REPEAT_DELAY)
+    assert keyboard.read({}).events == Event.NONE  # released: it stops
+    # the press, then X's own auto-repeat ignored and ours once per period after the delay
+    assert len(fired) == 4 and fired[0] < CONTROL_DT, fired
+    assert abs(fired[1] - REPEAT_DELAY) < 0.05, fired

@@ -132,6 +132,8 @@ class ReplayViewer:
             at = moved if moved is not None else step
             if key == "space":
                 self.paused = not self.paused
+                if not self.paused and at == last:  # play at the end: from the start again
+                    moved = at = 0
                 self._say(f"{name}: step {at} / {last} {'paused' if self.paused else 'playing'}")
             elif key in ("right", "left"):
                 self.paused = True

@@ -122,10 +122,10 @@ class Session:
             if result.ended_by == "quit" and result.steps == 0:
                 break
             results.append(result)
-            reviewed = result.review == "discarded"
-            kept = self.recorder.end(result) if self.recorder is not None and not reviewed else False
+            discarded = result.review == "discarded"  # by the operator: never written
+            kept = self.recorder.end(result) if self.recorder is not None and not discarded else False
             self.status.episodes_kept += int(kept)
-            note = ", kept" if kept else (", discarded" if self.recorder is not None or reviewed else "")
+            note = ", kept" if kept else (", discarded" if self.recorder is not None or discarded else "")
             note += " in review" if result.review else ""
             print(
                 f"episode {index}: {'success' if result.success else 'failure'} in {result.steps} steps "

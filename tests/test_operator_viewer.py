@@ -176,3 +176,17 @@ def test_operator_flag_mistakes_are_one_line_exit_2(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+def test_the_overlay_says_rewound_and_asks_for_the_review():
+    from mjteleop.devices.scripted import ScriptedExpert
+    from mjteleop.display.overlay import help_columns, status_columns
+    from mjteleop.session import LoopStatus
+
+    status = LoopStatus(episode=2, step=64, note="rewound to 3.2 s", reviewing=True)
+    labels, values = status_columns(status, ScriptedExpert("lift"), "Lift", 1000)
+    rows = dict(zip(labels.splitlines(), values.splitlines()))
+    assert rows["episode"] == "2   step 64 / 1000   rewound to 3.2 s"
+    assert rows["REVIEW"] == "Enter or gripper button: keep   Backspace or reset button: discard"
+    keys, effects = help_columns(ScriptedExpert("lift"))
+    assert ("Enter / Backspace", "with --review: keep / discard the finished episode") in zip(keys.splitlines(), effects.splitlines())

@@ -224,13 +224,13 @@ def _play(model: mujoco.MjModel, data: mujoco.MjData, demo: Demo, mode: str, ste
 
 def _success_flags(group: h5py.Group, steps: int) -> list[bool]:
     """Whether the task succeeds before each action and after the last one, from the recorded dones
-    (robomimic's done: the next state succeeds); the first state counts as no success."""
+    (robomimic's done: the next state succeeds) and, for the last state, the demo's success flag
+    (the last done is set on every trajectory's end); the first state counts as no success."""
     dones = group.get("dones")
     if not isinstance(dones, h5py.Dataset) or dones.shape != (steps,):
         return [False] * (steps + 1)
-    dones = dones[()]
-    flags = [False] + [bool(d) for d in dones]
-    flags[-1] = flags[-1] and (steps < 2 or bool(dones[-2]))  # the last done is set on every trajectory end
+    flags = [False] + [bool(d) for d in dones[()]]
+    flags[-1] = bool(group.attrs.get("success", flags[-1]))
     return flags
 
 

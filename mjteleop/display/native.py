@@ -5,8 +5,9 @@ The viewer is :func:`mujoco.viewer.launch_passive`: the session steps the physic
 into the viewer's ``user_scn`` and syncs. The viewer shows a copy of the simulation data, made
 each frame, so nothing done in the window (dragging the mouse target, pushing a body, the
 viewer's reset or sliders) changes the simulation: only the device does, through its actions. The status text goes to the viewer from a small thread,
-because ``set_texts`` waits for the viewer to draw a frame (~0.2 s with a software renderer). The session's only own key is
-F9 (help), and Enter / Backspace while an episode waits for review (keep / discard); every other key press goes to the device's ``key_pressed`` (the mouse and marker
+because ``set_texts`` waits for the viewer to draw a frame (~0.2 s with a software renderer). The session's own keys are
+F9 (help), and Enter / Backspace while an episode waits for review (keep / discard); every
+other key press goes to the device's ``key_pressed`` (the mouse and marker
 devices use it). Closing the window
 ends the session.
 """

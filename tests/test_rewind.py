@@ -221,3 +221,29 @@ def test_the_xbox_rewind_button_fires_on_press_and_repeats_while_held():
     assert fired[0] < 0.05 and len(fired) == 5, fired
     assert abs(fired[1] - REPEAT_DELAY) < 0.05 and all(abs(b - a - REPEAT_PERIOD) < 0.05 for a, b in zip(fired[1:], fired[2:]))
     assert after == [Event.NONE] * 4  # released: no more
+
+
+def test_the_marker_device_restarts_its_filters_on_rewind_so_the_arm_does_not_jump():
+    from marker_scene import HELD, Camera, render, tool
+
+    from mjteleop.command import MAX_STEP_TRANSLATION
+    from mjteleop.devices.marker.device import MarkerDevice
+    from mjteleop.devices.marker.source import SequenceSource
+
+    camera = Camera()
+    start = np.array([0.0, 0.02, 0.45])
+    out = start + [0.0, 0.0, -0.05]  # 5 cm toward the camera: forward
+    path = [start] * 5 + [start + (out - start) * i / 10 for i in range(11)] + [out] * 16
+    images = [render(camera, tool(p, HELD, 0.09), noise=2.0, seed=i, supersample=2) for i, p in enumerate(path)]
+    marker = MarkerDevice(SequenceSource(images), camera.calibration())
+    for _ in range(5):
+        marker.read({})
+    saved = marker.snapshot()
+    assert marker.key_pressed("enter")  # the gripper closes after the snapshot
+    moved = sum(marker.read({}).twist[0] for _ in range(19)) * MAX_STEP_TRANSLATION  # the move, and the filter settling
+    assert marker.command.gripper == 1.0 and moved == pytest.approx(0.05, abs=0.002)
+    marker.restore(saved)  # back to before the move; the hand stays 5 cm out
+    after = [marker.read({}).twist.copy() for _ in range(8)]
+    assert marker.command.gripper == -1.0
+    # filters put back at the old pose would now send the 5 cm the hand is away; restarted, nothing moves
+    assert np.abs(np.sum(after, axis=0)[:3]).max() * MAX_STEP_TRANSLATION < 0.0005

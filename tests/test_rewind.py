@@ -247,3 +247,60 @@ def test_the_marker_device_restarts_its_filters_on_rewind_so_the_arm_does_not_ju
     assert marker.command.gripper == -1.0
     # filters put back at the old pose would now send the 5 cm the hand is away; restarted, nothing moves
     assert np.abs(np.sum(after, axis=0)[:3]).max() * MAX_STEP_TRANSLATION < 0.0005
+
+
+def test_a_virtual_xbox_pad_rewinds_with_d_pad_left_and_the_episode_replays_exactly(tmp_path, capsys):
+    from virtual_gamepad import VirtualGamepad
+
+    from mjteleop.devices.gamepad import Gamepad
+    from mjteleop.session import LoopStatus
+
+    class Person:
+        """Plays the pad from the session's display slot: pushes forward, closes the gripper at
+        frame 10, slips left, and rewinds with D-pad left at frames 25 and 45; ends with Y."""
+
+        def __init__(self, pad: VirtualGamepad, device: Gamepad) -> None:
+            self.pad, self.device, self.frames = pad, device, 0
+            self.before: list[float] = []  # the gripper command when D-pad left was tapped
+            self.after_rewind: list[tuple[int, float]] = []  # (step, gripper) right after each rewind
+
+        def render(self, status: LoopStatus) -> bool:
+            self.frames += 1
+            pad, frame = self.pad, self.frames
+            if status.note and len(self.after_rewind) < 2 and frame in (26, 46):
+                self.after_rewind.append((status.step, self.device.command.gripper))
+            pad.set_axis("lefty", -20000 if frame < 20 else 0)  # forward
+            pad.set_axis("leftx", -26000 if 15 <= frame < 25 or 38 <= frame < 45 else 0)  # the slips, left
+            if frame == 10:
+                pad.tap("x")  # close the gripper
+            if frame in (25, 45):
+                self.before.append(self.device.command.gripper)
+                pad.tap("dpleft")
+            if frame == 70:
+                pad.tap("y")
+            return True
+
+    with VirtualGamepad(name="Xbox 360 Controller") as pad:
+        device = Gamepad()
+        try:
+            env = TeleopEnv("lift")
+            person = Person(pad, device)
+            path = tmp_path / "pad.hdf5"
+            recorder = HDF5Recorder(path, env, device="xbox", keep_failed=True)
+            try:
+                session = Session(env, device, max_fr=0, recorder=recorder, display=person, log=io.StringIO())
+                results = session.run(1, seed=2)
+            finally:
+                recorder.close()
+        finally:
+            device.close()
+    # the tap after step 25 takes it back to step 5, before the gripper closed: open again; the
+    # one after step 24 (of the retake) to step 4
+    assert person.after_rewind == [(5, -1.0), (4, -1.0)] and person.before == [1.0, -1.0]
+    assert results[0].ended_by == "reset" and results[0].steps == 70 - 2 - 20 - 20
+    with h5py.File(path, "r") as f:
+        demo = f["data/demo_1"]
+        assert demo.attrs["rewinds"] == 2 and demo.attrs["num_samples"] == results[0].steps
+    capsys.readouterr()
+    assert main(["replay", str(path), "--render", "none"]) == 0
+    assert capsys.readouterr().out.strip().endswith("max state divergence: 0")

@@ -304,3 +304,44 @@ def test_a_virtual_xbox_pad_rewinds_with_d_pad_left_and_the_episode_replays_exac
     capsys.readouterr()
     assert main(["replay", str(path), "--render", "none"]) == 0
     assert capsys.readouterr().out.strip().endswith("max state divergence: 0")
+
+
+def test_rewinding_from_the_review_takes_the_episode_up_again(tmp_path, capsys):
+    class Desk:
+        """A display that takes decisions: the first review is answered with the device's rewind
+        button, the second with Enter (keep)."""
+
+        def __init__(self, operator: ClumsyOperator) -> None:
+            self.operator, self.reviews, self.reviewing = operator, 0, False
+
+        def render(self, status) -> bool:
+            if status.reviewing and not self.reviewing:
+                self.reviews += 1
+                if self.reviews == 1:
+                    self.operator.rewind_at.add(self.operator.reads + 1)
+            self.reviewing = status.reviewing
+            return True
+
+        def decision(self) -> bool | None:
+            return True if self.reviews == 2 else None
+
+    plain = TeleopEnv("lift")
+    plain_steps = Session(plain, ScriptedExpert("lift", seed=3), max_fr=0, log=io.StringIO()).run_episode(0, seed=3).steps
+    env = TeleopEnv("lift")
+    operator = ClumsyOperator(ScriptedExpert("lift", seed=3), [])
+    desk = Desk(operator)
+    path = tmp_path / "review.hdf5"
+    recorder = HDF5Recorder(path, env, device="scripted")
+    log = io.StringIO()
+    try:
+        results = Session(env, operator, max_fr=0, recorder=recorder, display=desk, log=log, review=True).run(1, seed=3)
+    finally:
+        recorder.close()
+    assert desk.reviews == 2 and operator.rewinds == 1
+    assert results[0].review == "kept" and results[0].steps == plain_steps  # the retake ends where the take did
+    assert "(success, kept in review)" in log.getvalue()
+    with h5py.File(path, "r") as f:
+        assert f["data/demo_1"].attrs["num_samples"] == plain_steps and f["data/demo_1"].attrs["rewinds"] == 1
+    capsys.readouterr()
+    assert main(["replay", str(path), "--render", "none"]) == 0
+    assert capsys.readouterr().out.strip().endswith("max state divergence: 0")

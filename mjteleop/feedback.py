@@ -72,5 +72,3 @@ class FeedbackSensor:
             success=now.success and not last.success,
         )
 
-
-__all__ = ["JOINT_MARGIN", "FeedbackSensor"]

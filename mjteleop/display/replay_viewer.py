@@ -175,5 +175,3 @@ class ReplayViewer:
     def _say(self, line: str) -> None:
         print(line, file=self.log, flush=True)
 
-
-__all__ = ["KEYS", "SPEEDS", "ReplayViewer"]

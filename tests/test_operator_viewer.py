@@ -100,7 +100,7 @@ def two_demos(tmp_path_factory):
     return path
 
 
-def test_replay_viewer_pauses_steps_back_five_and_forward_five(screen, two_demos):
+def test_replay_viewer_pauses_steps_back_five_and_forward_five_and_changes_demo(screen, two_demos):
     proc = subprocess.Popen([sys.executable, "-m", "mjteleop", "replay", str(two_demos), "--render", "native"],
                             env=screen.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -125,6 +125,16 @@ def test_replay_viewer_pauses_steps_back_five_and_forward_five(screen, two_demos
             lines.wait_for(rf"^demo_1: step {start - k} / \d+ paused")
         time.sleep(1.0)
         again = screen.shot(window)
+        screen.run("xdotool", "key", "Up")  # faster
+        lines.wait_for(r"^speed 2x$")
+        screen.run("xdotool", "key", "Next")  # Page Down: the next demo, in a window of its own
+        lines.wait_for(r"^demo_2: \d+ steps, max divergence 0 ")
+        lines.wait_for(r"^showing demo_2 \(2 of 2\)$")
+        window = screen.wait_for_window(proc)
+        _press(screen, window, "1")  # demo_1 by its number
+        screen.run("xdotool", "key", "Return")
+        lines.wait_for(r"^showing demo_1 \(1 of 2\)$")
+        window = screen.wait_for_window(proc)
         screen.close(window[0], proc)
         lines.wait_for(r"^max state divergence: 0$")
         err = proc.stderr.read()

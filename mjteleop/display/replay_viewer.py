@@ -72,6 +72,7 @@ class ReplayViewer:
                                               show_right_ui=False)
         thread = next((t for t in threading.enumerate() if t not in before), None)
         texts = _TextFeed(handle)
+        self._say(f"showing {name} ({self.names.index(name) + 1} of {len(self.names)})")
         with handle.lock():
             for key, value in DEFAULT_VIEW.items():
                 setattr(handle.cam, key, value)

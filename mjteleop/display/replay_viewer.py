@@ -2,8 +2,9 @@
 
 Each demonstration is replayed headless first (its divergence is reported as usual), keeping
 every step's full state; the window then shows any step of it: play and pause, one control step
-forward or back, 0.25x to 8x, the next or previous demo, or a demo by number. Keys avoid the
-MuJoCo viewer's own where they can; the digits the viewer uses for geom groups are taken back.
+forward or back, 0.25x to 8x, the next or previous demo, or a demo by number. Space, the arrows
+and the page keys are the ones people expect from a player; in this passive viewer MuJoCo's own
+meaning of them does not touch what is shown, and the digits' geom-group toggles are undone.
 """
 
 from __future__ import annotations

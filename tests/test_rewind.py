@@ -345,3 +345,22 @@ def test_rewinding_from_the_review_takes_the_episode_up_again(tmp_path, capsys):
     capsys.readouterr()
     assert main(["replay", str(path), "--render", "none"]) == 0
     assert capsys.readouterr().out.strip().endswith("max state divergence: 0")
+
+
+def test_restore_continues_bit_exactly_even_with_rk4_whose_driver_reads_last_steps_forces():
+    import mujoco
+
+    scene = compose(model_path("lift"), load_robot_spec(TORQUE_ARM), "tcp")
+    scene.model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4  # the torque PD reads qfrc_bias left by the last step
+    env = TeleopEnv("lift", robot=Robot("torque_arm", "robot0_tcp"), scene=scene)
+    env.reset(1)
+    actions = np.random.default_rng(0).uniform(-0.5, 0.5, (60, 7))
+    snapshots, states = [], []
+    for action in actions:
+        snapshots.append(env.snapshot())
+        env.step(action)
+        states.append(env.snapshot().physics)
+    env.restore(snapshots[25])
+    for i in range(25, 60):
+        env.step(actions[i])
+        assert np.array_equal(env.snapshot().physics, states[i]), i

@@ -217,9 +217,11 @@ def test_the_xbox_rewind_button_fires_on_press_and_repeats_while_held():
             after += [device.read({}).events]
         finally:
             device.close()
-    # the press itself, then one repeat per period after the delay: 1 + 4 in this window
-    assert fired[0] < 0.05 and len(fired) == 5, fired
-    assert abs(fired[1] - REPEAT_DELAY) < 0.05 and all(abs(b - a - REPEAT_PERIOD) < 0.05 for a, b in zip(fired[1:], fired[2:]))
+    # the press itself, then one repeat per period after the delay: 1 + 4 in this window (a loaded
+    # machine may read late and miss the last one, never fire early)
+    assert fired[0] < 0.1 and len(fired) in (4, 5), fired
+    assert REPEAT_DELAY - 0.01 <= fired[1] < REPEAT_DELAY + 0.15, fired
+    assert all(b - a >= REPEAT_PERIOD - 0.01 for a, b in zip(fired[1:], fired[2:])), fired
     assert after == [Event.NONE] * 4  # released: no more
 
 

@@ -107,11 +107,15 @@ def test_replay_viewer_pauses_steps_back_five_and_forward_five_and_changes_demo(
         window = screen.wait_for_window(proc)
         lines = Lines(proc)
         lines.wait_for(r"^demo_1: \d+ steps, max divergence 0 ")
-        _press(screen, window, "space")
-        paused = int(re.search(r"step (\d+) / \d+ paused", lines.wait_for(r"^demo_1: step \d+ / \d+ paused")).group(1))
+        _press(screen, window, "Down")  # slower, twice: a loaded machine cannot miss the demo's end
+        screen.run("xdotool", "key", "Down")
+        lines.wait_for(r"^speed 0.25x$")
+        screen.run("xdotool", "key", "space")
+        paused, last = map(int, re.search(r"step (\d+) / (\d+) paused",
+                                          lines.wait_for(r"^demo_1: step \d+ / \d+ paused")).groups())
         for _ in range(8):  # a few steps in, so that five back stays inside the demo
             screen.run("xdotool", "key", "Right")
-        start = paused + 8
+        start = min(paused + 8, last)
         lines.wait_for(rf"^demo_1: step {start} / \d+ paused")
         time.sleep(1.0)
         at_start = screen.shot(window)
@@ -126,7 +130,7 @@ def test_replay_viewer_pauses_steps_back_five_and_forward_five_and_changes_demo(
         time.sleep(1.0)
         again = screen.shot(window)
         screen.run("xdotool", "key", "Up")  # faster
-        lines.wait_for(r"^speed 2x$")
+        lines.wait_for(r"^speed 0.5x$")
         screen.run("xdotool", "key", "Next")  # Page Down: the next demo, in a window of its own
         lines.wait_for(r"^demo_2: \d+ steps, max divergence 0 ")
         lines.wait_for(r"^showing demo_2 \(2 of 2\)$")

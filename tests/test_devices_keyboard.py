@@ -346,5 +346,5 @@ def test_rewind_key_fires_on_press_and_repeats_while_held(x_window, keyboard):
     # the press, then X's own auto-repeat ignored and ours once per period after the delay (a
     # loaded machine may read late, never early)
     assert len(fired) in (3, 4) and fired[0] < 2 * CONTROL_DT, fired
-    assert REPEAT_DELAY - 0.01 <= fired[1] < REPEAT_DELAY + 0.15, fired
+    assert REPEAT_DELAY - 0.03 <= fired[1] < REPEAT_DELAY + 0.15, fired  # the press may land just before start
     assert all(b - a >= REPEAT_PERIOD - 0.01 for a, b in zip(fired[1:], fired[2:])), fired

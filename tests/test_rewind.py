@@ -220,7 +220,7 @@ def test_the_xbox_rewind_button_fires_on_press_and_repeats_while_held():
     # the press itself, then one repeat per period after the delay: 1 + 4 in this window (a loaded
     # machine may read late and miss the last one, never fire early)
     assert fired[0] < 0.1 and len(fired) in (4, 5), fired
-    assert REPEAT_DELAY - 0.01 <= fired[1] < REPEAT_DELAY + 0.15, fired
+    assert REPEAT_DELAY - 0.03 <= fired[1] < REPEAT_DELAY + 0.15, fired  # the press may land just before start
     assert all(b - a >= REPEAT_PERIOD - 0.01 for a, b in zip(fired[1:], fired[2:])), fired
     assert after == [Event.NONE] * 4  # released: no more
 

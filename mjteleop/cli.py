@@ -78,6 +78,8 @@ def _task_command(args: argparse.Namespace) -> int:
 
     if args.mapping is not None and args.device not in MAPPED_DEVICES:
         raise UsageError(f"--mapping applies to --device {', '.join(MAPPED_DEVICES)}, not {args.device}")
+    if args.review and mode != "native":
+        raise UsageError("--review holds each finished episode in the viewer: use it with --render native")
     scene, robot = _robot(args)
     if args.device == "mouse":
         from mjteleop.display.drag_target import drag_target_scene
@@ -100,7 +102,8 @@ def _task_command(args: argparse.Namespace) -> int:
         for control, effect in device.bindings():
             print(f"  {control:<28} {effect}")
         max_fr = args.max_fr if args.max_fr is not None else (0.0 if evaluation and mode != "native" else 20.0)
-        session = Session(env, device, max_fr=max_fr, recorder=recorder, display=display)
+        session = Session(env, device, max_fr=max_fr, recorder=recorder, display=display, review=args.review,
+                          rumble=not args.no_rumble)
         episodes = args.episodes if args.episodes is not None or not evaluation else EVALUATION_EPISODES
         results = session.run(episodes, args.seed)
     finally:
@@ -247,6 +250,9 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--ee-site", default=None, metavar="NAME", help="the end-effector site of the --robot-xml arm")
     p.add_argument("--out", default=None, metavar="FILE.hdf5", help="record demonstrations (robosuite/robomimic HDF5); appends to an existing file")
     p.add_argument("--keep-failed", action="store_true", help="also keep episodes that did not succeed")
+    p.add_argument("--review", action="store_true",
+                   help="hold each finished episode in the viewer: keep it (gripper button, Enter) or discard it (reset button, Backspace)")
+    p.add_argument("--no-rumble", action="store_true", help="no haptic pulses on game controllers that have rumble")
     p.add_argument("--overwrite", action="store_true", help="replace --out instead of appending to it")
     p.add_argument("--cameras", default=None, metavar="CAM,...", help="also record camera images, e.g. agentview,robot0_eye_in_hand")
     p.add_argument("--image-size", type=_positive_int, default=84, metavar="PX", help="camera image height and width (default 84)")
@@ -293,11 +299,15 @@ def _replay_command(args: argparse.Namespace) -> int:
     from mjteleop.data.check import check_file
     from mjteleop.data.replay import Replayer
 
+    if args.overlay and args.video is None:
+        raise UsageError("--overlay writes text into the --video frames: add --video OUT.mp4")
+    if args.video is not None and mode == "native":
+        raise UsageError("--video renders offscreen, the scrubbable viewer is --render native: choose one")
     problems = check_file(args.file)  # replay only what it can replay faithfully
     if problems:
         more = f" (and {len(problems) - 1} more: mjteleop info {args.file} --check)" if len(problems) > 1 else ""
         raise MjteleopError(problems[0] + more)
-    replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera)
+    replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera, overlay=args.overlay)
     try:
         results = replayer.run(args.demo)
     finally:
@@ -376,6 +386,7 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
                    help="viewer window, offscreen renderer, or nothing (default: native; offscreen with --video)")
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="write the replay to this video")
     p.add_argument("--camera", default=None, metavar="NAME", help="camera of the offscreen video (default: frontview)")
+    p.add_argument("--overlay", action="store_true", help="write task, demo, step and success into the --video frames")
     p = commands.add_parser("info", help="table of the demonstrations in a file")
     p.set_defaults(func=_info_command)
     p.add_argument("file", metavar="FILE.hdf5")

@@ -15,6 +15,7 @@ Home / End             move up (+z) / down
 Shift + those keys     rotate about the same axis (+ / -, right-handed)
 Enter                  toggle gripper
 9 / 8 / 7 / F12        reset episode / pause / switch arm / quit
+6                      rewind 1 s (hold: keep rewinding)
 =====================  =================================================
 
 Where key releases cannot be observed (pynput without a working backend, e.g. a Wayland
@@ -32,12 +33,13 @@ character, optionally prefixed ``shift+``.
 from __future__ import annotations
 
 import threading
+import time
 import warnings
 from pathlib import Path
 from typing import Any
 
 from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION, Command, Event
-from mjteleop.devices.device import Device, DeviceError, Observation
+from mjteleop.devices.device import Device, DeviceError, HoldRepeat, Observation
 from mjteleop.devices.gamepad_mapping import (
     ACTIONS,
     TWIST,
@@ -55,7 +57,8 @@ SPECIAL_KEYS = frozenset({
 })
 SHIFT_KEYS = frozenset({"shift", "shift_l", "shift_r"})
 NUDGE = 0.4  # press-to-nudge: one press moves the target this share of a full control step
-_ACTION_EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT, "switch_arm": Event.SWITCH_ARM}
+_ACTION_EVENTS = {"reset": Event.RESET, "pause": Event.PAUSE, "quit": Event.QUIT, "switch_arm": Event.SWITCH_ARM,
+                  "rewind": Event.REWIND}
 
 DEFAULT_BINDINGS = Bindings(
     axes={
@@ -66,7 +69,7 @@ DEFAULT_BINDINGS = Bindings(
         "pitch": AxisBinding("shift+delete", negative="shift+page_down"),
         "yaw": AxisBinding("shift+home", negative="shift+end"),
     },
-    buttons={"gripper": "enter", "reset": "9", "pause": "8", "quit": "f12", "switch_arm": "7", "takeover": ""},
+    buttons={"gripper": "enter", "reset": "9", "pause": "8", "quit": "f12", "switch_arm": "7", "rewind": "6", "takeover": ""},
 )
 
 
@@ -129,6 +132,9 @@ class Keyboard(Device):
         ]
         self._actions = {_split(k)[0]: a for a, k in self.key_bindings.buttons.items() if k}
         self._held: set[str] = set()
+        rewind = self.key_bindings.buttons.get("rewind")
+        self._rewind_key = _split(rewind)[0] if rewind else ""
+        self._rewind_repeat = HoldRepeat()
         self._toggles = 0
         self._events = Event.NONE
         self._lock = threading.Lock()
@@ -173,6 +179,8 @@ class Keyboard(Device):
                     self._angular[i - 3] = value
             toggles, self._toggles = self._toggles, 0
             command.events, self._events = self._events, Event.NONE
+            if self._rewind_repeat.fires(self._rewind_key in held, time.monotonic()):
+                command.events |= Event.REWIND
         if toggles % 2:
             command.gripper = -command.gripper
         self._set_twist(self._linear, self._angular)
@@ -266,7 +274,8 @@ class Keyboard(Device):
             effect, opposite = effects[component]
             rows.append((f"{positive} / {negative}", f"{effect} / {opposite}"))
         labels = {"gripper": "toggle gripper", "reset": "reset episode", "pause": "pause",
-                  "quit": "quit", "switch_arm": "switch arm", "takeover": "hold: take over from the policy"}
+                  "quit": "quit", "switch_arm": "switch arm", "rewind": "rewind 1 s (hold: keep rewinding)",
+                  "takeover": "hold: take over from the policy"}
         for action in ACTIONS:
             key = self.key_bindings.buttons[action]
             if key:
@@ -286,6 +295,8 @@ class Keyboard(Device):
                 self._toggles += 1
             elif action in _ACTION_EVENTS:
                 self._events |= _ACTION_EVENTS[action]
+                if action == "rewind":
+                    self._rewind_repeat.pressed(time.monotonic())
 
     def _on_release(self, key: Any) -> None:
         name = _key_name(key)

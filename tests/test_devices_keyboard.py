@@ -42,7 +42,7 @@ def test_default_bindings_avoid_every_viewer_key():
     used = {b.source for b in DEFAULT_BINDINGS.axes.values()}
     used |= {b.negative for b in DEFAULT_BINDINGS.axes.values()}
     used |= set(DEFAULT_BINDINGS.buttons.values()) - {""}
-    assert len(used) == 17
+    assert len(used) == 18  # 12 motion keys (6 + shift), gripper, reset, pause, switch arm, quit, rewind
     assert used.isdisjoint(taken)
     assert {k.removeprefix("shift+") for k in used}.isdisjoint(taken)
 
@@ -326,3 +326,25 @@ def test_works_in_the_focused_mujoco_viewer_without_touching_it(x_window):
     assert report["seen"]["Return"][1] == 1.0
     events = [report["seen"][k][2] for k in ("9", "8", "7", "F12")]
     assert events == [Event.RESET.value, Event.PAUSE.value, Event.SWITCH_ARM.value, Event.QUIT.value]
+
+
+def test_rewind_key_fires_on_press_and_repeats_while_held(x_window, keyboard):
+    from mjteleop.devices.device import REPEAT_DELAY, REPEAT_PERIOD
+
+    xdotool("keydown", "6")
+    start = time.perf_counter()
+    fired = []
+    while time.perf_counter() - start < REPEAT_DELAY + 2.5 * REPEAT_PERIOD:
+        if keyboard.read({}).events & Event.REWIND:
+            fired.append(time.perf_counter() - start)
+        time.sleep(0.005)
+    xdotool("keyup", "6")
+    time.sleep(CONTROL_DT)
+    keyboard.read({})
+    time.sleep(REPEAT_DELAY)
+    assert keyboard.read({}).events == Event.NONE  # released: it stops
+    # the press, then X's own auto-repeat ignored and ours once per period after the delay (a
+    # loaded machine may read late, never early)
+    assert len(fired) in (3, 4) and fired[0] < 2 * CONTROL_DT, fired
+    assert REPEAT_DELAY - 0.03 <= fired[1] < REPEAT_DELAY + 0.15, fired  # the press may land just before start
+    assert all(b - a >= REPEAT_PERIOD - 0.01 for a, b in zip(fired[1:], fired[2:])), fired

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjteleop.command import Command
+from mjteleop.command import Command, Feedback
 from mjteleop.devices.device import Device, Observation
 
 GRACE_STEPS = 10  # 0.5 s at 20 Hz
@@ -64,6 +64,20 @@ class Takeover(Device):
     def close(self) -> None:
         self.human.close()
         self.policy.close()
+
+    def snapshot(self) -> object:
+        """Both devices' states and who drove, so a rewind hands control back as it was."""
+        return (super().snapshot(), self.policy.snapshot(), self.human.snapshot(), self.intervening, self._quiet)
+
+    def restore(self, state: object) -> None:
+        own, policy, human, self.intervening, self._quiet = state  # type: ignore[misc]
+        super().restore(own)
+        self.policy.restore(policy)
+        self.human.restore(human)
+
+    def feedback(self, feedback: Feedback) -> None:
+        """The person feels the arm whoever drives it."""
+        self.human.feedback(feedback)
 
     @property
     def connected(self) -> bool:

@@ -52,7 +52,9 @@ def _task_command(args: argparse.Namespace) -> int:
     from mjteleop.env import TeleopEnv
     from mjteleop.session import Session
 
-    scene, robot = _robot(args)
+    scene, robot, notes = _robot(args)
+    for note in notes:
+        print(f"mjteleop: {note}")
     if args.device == "mouse":
         from mjteleop.display.drag_target import drag_target_scene
 
@@ -61,6 +63,13 @@ def _task_command(args: argparse.Namespace) -> int:
         env = TeleopEnv(args.task, scene=drag_target_scene(args.task))
     else:
         env = TeleopEnv(args.task, robot=robot, scene=scene)
+    if not env.controller.gripper_ids:
+        if not args.allow_no_gripper:
+            raise UsageError(
+                f"no gripper found on {robot.name} ({env.task.__class__.__name__} needs one to grasp the cube); attach one "
+                "with --gripper-xml PATH, or pass --allow-no-gripper to teleoperate the arm with grasping off"
+            )
+        warnings.warn(f"no gripper found on {robot.name}: grasping is off", stacklevel=1)
     device = make_device(
         args.device,
         task=args.task,
@@ -119,15 +128,40 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def _robot(args: argparse.Namespace) -> tuple[Scene | None, Robot]:
-    """The scene and robot that --robot / --robot-xml / --ee-site ask for (None: the bundled scene)."""
+def _robot(args: argparse.Namespace) -> tuple[Scene | None, Robot, list[str]]:
+    """The scene, robot and notes that the robot flags ask for (scene None: the bundled one)."""
     if args.robot is not None and args.robot_xml is not None:
         raise UsageError("give --robot or --robot-xml, not both")
-    if args.ee_site is not None and args.robot_xml is None:
-        raise UsageError("--ee-site goes with --robot-xml")
-    from mjteleop.sim.compose import task_scene
+    from mjteleop.sim.compose import RobotOptions, task_scene
 
-    return task_scene(args.task, args.robot or "panda", args.robot_xml, args.ee_site)
+    options = RobotOptions(
+        robot=args.robot or "panda",
+        robot_xml=args.robot_xml,
+        ee_site=args.ee_site,
+        ee_body=args.ee_body,
+        ee_offset=args.ee_offset,
+        gripper_xml=args.gripper_xml,
+        gripper_open=args.gripper_open,
+        robot_pos=args.robot_pos,
+        robot_yaw=args.robot_yaw,
+        home_qpos=args.home_qpos,
+    )
+    return task_scene(args.task, options)
+
+
+def _floats(count: int | None = None):  # noqa: ANN202 - an argparse type
+    """argparse type: comma-separated numbers (``count`` of them when given)."""
+
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            values = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            values = ()
+        if not values or (count is not None and len(values) != count):
+            raise argparse.ArgumentTypeError(f"expected {count or 'some'} comma-separated numbers, not {text!r}")
+        return values
+
+    return parse
 
 
 def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
@@ -156,7 +190,20 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--robot", default=None, choices=("panda", "menagerie-panda"),
                    help="panda (bundled, default) or menagerie-panda (MuJoCo Menagerie's, through robot_descriptions)")
     p.add_argument("--robot-xml", default=None, metavar="PATH", help="any MJCF arm, put in place of the Panda (with --ee-site)")
-    p.add_argument("--ee-site", default=None, metavar="NAME", help="the end-effector site of the --robot-xml arm")
+    p.add_argument("--ee-site", default=None, metavar="NAME",
+                   help="the end-effector site of the --robot-xml arm (or of its --gripper-xml); its z axis approaches")
+    p.add_argument("--ee-body", default=None, metavar="NAME", help="instead of --ee-site: a body's frame as the end effector")
+    p.add_argument("--ee-offset", default=None, type=_floats(3), metavar="X,Y,Z", help="with --ee-body: m in the body's frame")
+    p.add_argument("--gripper-xml", default=None, metavar="PATH",
+                   help="attach this file's gripper at the robot's flange (a gripper file, or a robot file with a hand)")
+    p.add_argument("--gripper-open", default=None, choices=("low", "high"),
+                   help="which end of the gripper's ctrl range opens (default: found by moving the fingers)")
+    p.add_argument("--allow-no-gripper", action="store_true", help="teleoperate an arm without a gripper (grasping off)")
+    p.add_argument("--robot-pos", default=None, type=_floats(3), metavar="X,Y,Z",
+                   help="where the robot's mount stands, world m (default -0.56,0,0.912, robosuite's)")
+    p.add_argument("--robot-yaw", default=0.0, type=float, metavar="DEG", help="turn the robot about the vertical")
+    p.add_argument("--home-qpos", default=None, type=_floats(), metavar="Q1,Q2,...",
+                   help="the arm's home joints (default: the robot's home keyframe, else one found by IK)")
     p.add_argument("--out", default=None, metavar="FILE.hdf5", help="record demonstrations (robosuite/robomimic HDF5); appends to an existing file")
     p.add_argument("--keep-failed", action="store_true", help="also keep episodes that did not succeed")
     p.add_argument("--overwrite", action="store_true", help="replace --out instead of appending to it")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -15,11 +16,14 @@ from mjteleop.ik.solver import IKSettings
 from mjteleop.ik.teleop import TeleopIK
 from mjteleop.sim.actuation import JointDriver, PDGains, TorqueDriver, compensates_gravity, driver_type, make_driver
 from mjteleop.sim.arm import Arm, ArmSpecError, actuator_joints, chain_joints, gripper_candidates, joint_actuators, name2id
+from mjteleop.sim.gripper import OpenEnd, infer_open_ends, parse_open_ends
 from mjteleop.sim.robot import hand_geoms
 
 log = logging.getLogger("mjteleop")
 
 CONTROL_DT = 0.05  # s, robosuite's 20 Hz control rate
+FULL_POSE_DOF = 6  # arms with fewer joints track position only (orientation weighted down)
+REDUCED_ORIENTATION_WEIGHT = 0.05  # of the orientation cost, for arms with fewer than 6 joints
 
 
 class TeleopController:
@@ -27,7 +31,12 @@ class TeleopController:
 
     Built from a compiled model and the end effector's ``site`` (or ``body``); the arm joints
     are the hinge and slide joints from there to the world, the gripper the actuators that move
-    only joints below the last arm joint; both can be named instead. Pass the model's ``spec``
+    only joints below the last arm joint; both can be named instead. Which end of each gripper's
+    ctrl range opens is found by moving the fingers (``gripper_open="low"|"high"`` overrides it).
+    The home posture the IK leans toward is ``home_qpos``, else the ``home_key`` keyframe, else the
+    joints at reset. Arms with fewer than 6 joints track the position and only weakly the
+    orientation. Twists are read in the frame of the arm's mount (the top-level body above it).
+    Pass the model's ``spec``
     to let the IK work on a reduced model with every other joint welded (faster, and required
     when a joint that moves the end effector is not driven). :meth:`summary` says what was
     found and what is left unused.
@@ -51,6 +60,8 @@ class TeleopController:
         control_dt: float = CONTROL_DT,
         velocity_limits: Sequence[float] | None = None,
         home_key: str = "home",
+        home_qpos: Sequence[float] | None = None,
+        gripper_open: str | Sequence[str] | None = None,
         workspace: Workspace = Workspace(),
         leash: Leash = Leash(),
         ik_settings: IKSettings = IKSettings(),
@@ -87,15 +98,36 @@ class TeleopController:
         self.arm = Arm.find(
             model,
             site,
-            joints=joint_names,
-            gripper_actuator=model.actuator(grippers[0]).name if grippers else None,
+            joints=joint_ids.tolist(),
+            gripper_actuator=grippers[0] if grippers else None,
             velocity_limits=velocity_limits,
             home_key=home_key,
             tcp_body=body,
         )
         self.gripper_ids = grippers
         self.driver_type = driver_type(model, self.arm)
-        self.posture_from_home = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, home_key) >= 0
+        key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, home_key)
+        if home_qpos is not None:
+            home = np.asarray(home_qpos, dtype=float)
+            if home.shape != (self.arm.dof,):
+                raise ArmSpecError(f"home_qpos has {home.size} values; the arm has {self.arm.dof} joints")
+            self.arm = replace(self.arm, home_qpos=home)
+            self.home_source = "home_qpos"
+        else:
+            self.home_source = f"keyframe {home_key!r}" if key >= 0 else "the joints at reset"
+        self.posture_from_home = home_qpos is not None or key >= 0
+        if gripper_open is not None:
+            self.gripper_open = parse_open_ends(gripper_open, len(grippers))
+        else:
+            self.gripper_open = infer_open_ends(model, grippers, self.arm, key)
+        if self.arm.dof < FULL_POSE_DOF:
+            ik_settings = replace(ik_settings, orientation_cost=ik_settings.orientation_cost * REDUCED_ORIENTATION_WEIGHT)
+            self.orientation_mode = (f"weighted ({self.arm.dof} joints < {FULL_POSE_DOF}: position first, orientation "
+                                     f"cost {ik_settings.orientation_cost:g})")
+        else:
+            self.orientation_mode = "full pose"
+        if not joint_names or not all(joint_names):
+            raise ArmSpecError("the arm's joints need names for the IK (mink names them); name every arm joint in the model")
         ik_model = kinematic_model(spec, joint_names) if spec is not None else model
         hand = hand_geoms(model, self.arm) if obstacle_geoms else []
         self.ik = TeleopIK(
@@ -138,7 +170,8 @@ class TeleopController:
         targets = self.ik.reset(data)
         if data is not self._data:
             self.driver = make_driver(
-                model, data, self.arm, self.substeps, self.gravity_compensation, self.gains, self.gripper_ids
+                model, data, self.arm, self.substeps, self.gravity_compensation, self.gains, self.gripper_ids,
+                [end.ctrl(model, g) for end, g in zip(self.gripper_open, self.gripper_ids)],
             )
             self._data = data
         self.driver.reset(targets, gripper)
@@ -226,12 +259,12 @@ class TeleopController:
             drive = f"position servos ({actuators}), {gravity}"
         if self.gripper_ids:
             ranges = "; ".join(
-                f"{model.actuator(g).name} {model.actuator_ctrlrange[g, 1]:g} open .. {model.actuator_ctrlrange[g, 0]:g} closed"
-                for g in self.gripper_ids
+                f"{model.actuator(g).name or f'#{g}'} {end.ctrl(model, g)[0]:g} open .. {end.ctrl(model, g)[1]:g} closed ({end.how})"
+                for end, g in zip(self.gripper_open, self.gripper_ids)
             )
             gripper = ranges + (" (driven together)" if len(self.gripper_ids) > 1 else "")
         else:
-            gripper = "none found"
+            gripper = "none found: grasping is off"
         if reduced:
             ik = f"reduced model with only the arm joints ({ik_model.nv} dof)"
         else:
@@ -242,7 +275,7 @@ class TeleopController:
             f"  drive: {drive}",
             f"  control: {self.substeps} substeps of {model.opt.timestep * 1e3:g} ms per {self.control_dt * 1e3:g} ms step",
             f"  gripper: {gripper}",
-            f"  IK: {ik}; home posture: {'keyframe' if self.posture_from_home else 'the joints at reset'}",
+            f"  IK: {ik}; orientation: {self.orientation_mode}; home posture: {self.home_source}",
         ]
         if hand:
             lines.append(f"  obstacle avoidance: {len(hand)} hand geoms")

@@ -58,6 +58,7 @@ class TeleopEnv:
             spec=self.scene.spec,
             joints=robot.joints,
             gripper=robot.gripper_actuator,
+            gripper_open=robot.gripper_open,
             control_dt=self.control_dt,
             velocity_limits=robot.velocity_limits,
             workspace=TABLE_WORKSPACE,

@@ -50,14 +50,19 @@ class PoseTarget:
         self._tmp_quat = np.zeros(4)
         self._goal = np.zeros(3)
         self._goal_quat = np.zeros(4)
+        # The box as it applies now: widened at reset to a start outside it, shrinking back as the target moves in.
+        self._lower = np.array(workspace.lower, dtype=float)
+        self._upper = np.array(workspace.upper, dtype=float)
 
     def reset(self, position: np.ndarray, quat: np.ndarray, base_rotation: np.ndarray) -> None:
         """Put the target on the given world pose; twists are read in the base frame given by
-        ``base_rotation`` (3x3, base to world)."""
+        ``base_rotation`` (3x3, base to world). A start outside the workspace box is kept (the
+        target does not jump); from there the target may only move toward the box."""
         self.position[:] = position
         self.quat[:] = quat
         self._base_rot[:] = base_rotation
-        self._clip_to_workspace()
+        np.minimum(self.workspace.lower, self.position, out=self._lower)
+        np.maximum(self.workspace.upper, self.position, out=self._upper)
 
     def apply_twist(self, twist: np.ndarray) -> None:
         """Move by a base-frame twist in [-1, 1]^6; rotation is about the TCP, in base axes."""
@@ -124,5 +129,7 @@ class PoseTarget:
             mujoco.mju_quatIntegrate(self.quat, offset, 1.0)
 
     def _clip_to_workspace(self) -> None:
-        np.minimum(self.position, self.workspace.upper, out=self.position)
-        np.maximum(self.position, self.workspace.lower, out=self.position)
+        np.minimum(self.position, self._upper, out=self.position)
+        np.maximum(self.position, self._lower, out=self.position)
+        np.maximum(self._lower, np.minimum(self.position, self.workspace.lower), out=self._lower)
+        np.minimum(self._upper, np.maximum(self.position, self.workspace.upper), out=self._upper)

@@ -72,8 +72,8 @@ class JointDriver(abc.ABC):
     ``begin(targets)`` starts a ramp from the previous targets to the new ones; each
     ``advance()`` writes the controls for the next point of it (the last point once it is
     over) and is meant to run right before one ``mj_step``; ``step`` does both for a whole
-    control step. The gripper command (-1 open, +1 closed) maps onto each gripper actuator's
-    ctrl range, open at the top.
+    control step. The gripper command (-1 open, +1 closed) maps linearly onto each gripper
+    actuator's (open, closed) ctrl values (by default the top of its ctrl range opens).
     """
 
     state_dependent = False  # whether advance() reads forces that mj_step1 must have computed
@@ -85,6 +85,7 @@ class JointDriver(abc.ABC):
         arm: Arm,
         substeps: int,
         gripper_actuators: Sequence[int] | None = None,
+        gripper_ctrl: Sequence[tuple[float, float]] | None = None,
     ) -> None:
         _require_actuators(model, arm)
         self.model = model
@@ -104,8 +105,10 @@ class JointDriver(abc.ABC):
         if gripper_actuators is None:
             gripper_actuators = [arm.gripper_actuator_id] if arm.gripper_actuator_id >= 0 else []
         self.gripper_ids = np.array(gripper_actuators, dtype=int)
-        self._gripper_low = model.actuator_ctrlrange[self.gripper_ids, 0].copy()
-        self._gripper_high = model.actuator_ctrlrange[self.gripper_ids, 1].copy()
+        if gripper_ctrl is None:
+            gripper_ctrl = [(model.actuator_ctrlrange[g, 1], model.actuator_ctrlrange[g, 0]) for g in self.gripper_ids]
+        ends = np.array(gripper_ctrl, dtype=float).reshape(-1, 2)
+        self._gripper_open, self._gripper_closed = ends[:, 0].copy(), ends[:, 1].copy()
         self._fresh_forces = self.state_dependent and model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
@@ -118,11 +121,11 @@ class JointDriver(abc.ABC):
         self.set_gripper(gripper)
 
     def set_gripper(self, command: float) -> None:
-        """-1 opens fully (top of the ctrl range), +1 closes fully (bottom)."""
+        """-1 opens fully, +1 closes fully."""
         if self.gripper_ids.size == 0:
             return
-        low, high = self._gripper_low, self._gripper_high
-        self.data.ctrl[self.gripper_ids] = high - (min(max(command, -1.0), 1.0) + 1.0) * 0.5 * (high - low)
+        opened, closed = self._gripper_open, self._gripper_closed
+        self.data.ctrl[self.gripper_ids] = opened + (min(max(command, -1.0), 1.0) + 1.0) * 0.5 * (closed - opened)
 
     def begin(self, targets: np.ndarray) -> None:
         """Start this control step's ramp from the previous targets to ``targets``."""
@@ -188,10 +191,11 @@ class PositionServoDriver(JointDriver):
         substeps: int,
         gravity_compensation: bool = False,
         gripper_actuators: Sequence[int] | None = None,
+        gripper_ctrl: Sequence[tuple[float, float]] | None = None,
     ) -> None:
         self.gravity_compensation = gravity_compensation and not compensates_gravity(model, arm)
         self.state_dependent = self.gravity_compensation
-        super().__init__(model, data, arm, substeps, gripper_actuators)
+        super().__init__(model, data, arm, substeps, gripper_actuators, gripper_ctrl)
         self._compliance = 1.0 / model.actuator_gainprm[arm.actuator_ids, 0]
         self._offset = np.zeros(arm.dof)
         self._command = np.zeros(arm.dof)
@@ -239,8 +243,9 @@ class TorqueDriver(JointDriver):
         substeps: int,
         gains: PDGains = PDGains(),
         gripper_actuators: Sequence[int] | None = None,
+        gripper_ctrl: Sequence[tuple[float, float]] | None = None,
     ) -> None:
-        super().__init__(model, data, arm, substeps, gripper_actuators)
+        super().__init__(model, data, arm, substeps, gripper_actuators, gripper_ctrl)
         self.gains = gains
         ids = arm.actuator_ids
         self._ctrl_per_torque = 1.0 / (model.actuator_gainprm[ids, 0] * model.actuator_gear[ids, 0])
@@ -286,11 +291,12 @@ def make_driver(
     gravity_compensation: bool = False,
     gains: PDGains = PDGains(),
     gripper_actuators: Sequence[int] | None = None,
+    gripper_ctrl: Sequence[tuple[float, float]] | None = None,
 ) -> JointDriver:
-    """The driver for the arm's actuators (see :func:`driver_type`)."""
+    """The driver for the arm's actuators (see :func:`driver_type`); ``gripper_ctrl`` is (open, closed) per gripper."""
     if driver_type(model, arm) is TorqueDriver:
-        return TorqueDriver(model, data, arm, substeps, gains, gripper_actuators)
-    return PositionServoDriver(model, data, arm, substeps, gravity_compensation, gripper_actuators)
+        return TorqueDriver(model, data, arm, substeps, gains, gripper_actuators, gripper_ctrl)
+    return PositionServoDriver(model, data, arm, substeps, gravity_compensation, gripper_actuators, gripper_ctrl)
 
 
 def driver_type(model: mujoco.MjModel, arm: Arm) -> type[JointDriver]:

@@ -27,6 +27,23 @@ def name2id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     return idx
 
 
+def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, element: str | int) -> int:
+    """An element's id from its name or its id (unnamed elements have only an id)."""
+    return int(element) if isinstance(element, (int, np.integer)) else name2id(model, kind, element)
+
+
+def mount_body(model: mujoco.MjModel, body: int) -> int:
+    """The top-level body (a child of the world) that carries ``body``: the arm's mount in the scene.
+
+    Twists are read in its frame, so a model whose own base is turned still moves "forward" along
+    the mount's x axis.
+    """
+    parent = int(model.body_parentid[body])
+    while parent != 0:
+        body, parent = parent, int(model.body_parentid[parent])
+    return body if model.body_jntnum[body] == 0 else 0
+
+
 def subtree(model: mujoco.MjModel, root: int) -> set[int]:
     """Ids of body ``root`` and every body below it."""
     bodies = {root}
@@ -86,7 +103,8 @@ class Arm:
     """Resolved indices of one arm, so the control loop never looks anything up by name.
 
     ``actuator_ids[i]`` drives ``joint_ids[i]``; -1 marks a joint without an actuator.
-    ``gripper_actuator_id`` is -1 when the arm has no gripper. The end effector is the site
+    ``gripper_actuator_id`` is -1 when the arm has no gripper. ``base_body_id`` is the mount
+    (:func:`mount_body`), whose frame twists are read in. The end effector is the site
     ``tcp_site_id``, or, when that is -1, the frame of the body ``tcp_body_id``.
     """
 
@@ -107,8 +125,8 @@ class Arm:
         cls,
         model: mujoco.MjModel,
         tcp_site: str | None,
-        joints: Sequence[str] | None = None,
-        gripper_actuator: str | None = None,
+        joints: Sequence[str | int] | None = None,
+        gripper_actuator: str | int | None = None,
         velocity_limits: Sequence[float] | None = None,
         home_key: str | None = "home",
         tcp_body: str | None = None,
@@ -131,13 +149,13 @@ class Arm:
         if joints is None:
             joint_ids = chain_joints(model, frame_body)
         else:
-            joint_ids = np.array([name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
+            joint_ids = np.array([_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
         if joint_ids.size == 0:
             raise ArmSpecError(f"no hinge or slide joints between {label} and the world")
 
         actuator_ids = joint_actuators(model, joint_ids)
         if gripper_actuator is not None:
-            gripper = name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, gripper_actuator)
+            gripper = _id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, gripper_actuator)
         else:
             candidates = gripper_candidates(model, joint_ids, actuator_ids)
             if len(candidates) > 1:
@@ -161,7 +179,7 @@ class Arm:
         joint_range[unlimited] = (-np.inf, np.inf)
         return cls(
             tcp_site_id=site,
-            base_body_id=int(model.body_parentid[model.jnt_bodyid[joint_ids[0]]]),
+            base_body_id=mount_body(model, int(model.jnt_bodyid[joint_ids[0]])),
             joint_ids=joint_ids,
             qpos_adr=qpos_adr,
             dof_adr=model.jnt_dofadr[joint_ids],

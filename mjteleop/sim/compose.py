@@ -1,9 +1,14 @@
 """Put another robot into the Lift/Stack scenes in place of the bundled Panda, with MjSpec.
 
 The robot's root body is attached at the scene's mount ``robot0_base`` with the prefix
-``robot0_``, like the bundled Panda. Every composed robot gets a TCP site ``robot0_tcp`` and a
+``robot0_``, like the bundled Panda: its own offset in its file is dropped (the root's origin sits
+on the mount, its rotation is kept) and ``--robot-pos`` / ``--robot-yaw`` move and turn the mount.
+A gripper from another file (``--gripper-xml``) is attached at the robot's flange first, with the
+prefix ``gripper0_``, the way robosuite composes robots and grippers. Every composed robot gets a TCP site ``robot0_tcp`` and a
 wrist camera ``robot0_eye_in_hand``, and the scene a ``home`` keyframe from the robot's own,
-so the environment, tasks and recorder see the same names whatever the robot. Asset file paths
+so the environment, tasks and recorder see the same names whatever the robot. Without a
+keyframe (and no ``home_qpos``) the home is found by IK: the end effector pointing down above
+the table centre, in the best-conditioned posture. Asset file paths
 are made absolute before attaching, so a recorded ``model_file`` still finds its meshes.
 """
 
@@ -12,13 +17,19 @@ from __future__ import annotations
 import contextlib
 import importlib
 import io
-from collections.abc import Iterator
+import math
+import warnings
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from mjteleop.errors import MjteleopError
+from mjteleop.ik.home import find_home
+from mjteleop.ik.kinematic_model import kinematic_model
+from mjteleop.sim.arm import Arm, chain_joints, joint_actuators
 from mjteleop.sim.assets import model_path
 from mjteleop.sim.robot import PANDA, Robot
 from mjteleop.sim.scene import Scene
@@ -28,6 +39,11 @@ PREFIX = "robot0_"
 MOUNT = "robot0_base"
 RENAMED_MOUNT = "robot0_mount"
 TCP_SITE = "tcp"
+GRIPPER_PREFIX = "gripper0_"
+FLANGE_SITE = "attachment_site"  # MuJoCo Menagerie's name for the flange
+# The automatic home: the end effector 20 cm above the table centre, pointing down (z down, x forward).
+HOME_POSITION = np.array([0.0, 0.0, 1.0])
+POINTING_DOWN = np.diag([1.0, -1.0, -1.0])
 WRIST_CAMERA = "eye_in_hand"
 ROBOTS = ("panda", "menagerie-panda")
 MENAGERIE_PANDA = "panda_mj_description"
@@ -91,48 +107,135 @@ def menagerie_panda(path: str | Path) -> mujoco.MjSpec:
     return spec
 
 
-def compose(scene_file: str | Path, robot: mujoco.MjSpec, ee_site: str = TCP_SITE) -> Scene:
-    """The scene with its bundled Panda replaced by ``robot``; ``ee_site`` is the robot's end effector."""
+def compose(
+    scene_file: str | Path,
+    robot: mujoco.MjSpec,
+    ee_site: str | None = TCP_SITE,
+    *,
+    ee_body: str | None = None,
+    ee_offset: Sequence[float] | None = None,
+    gripper: mujoco.MjSpec | None = None,
+    pos: Sequence[float] | None = None,
+    yaw: float = 0.0,
+    home_qpos: Sequence[float] | None = None,
+) -> tuple[Scene, list[str]]:
+    """The scene with its bundled Panda replaced by ``robot``, and notes on what was decided.
+
+    The end effector is the robot's (or the attached gripper's) site ``ee_site``, or the frame of
+    ``ee_body`` moved by ``ee_offset``. ``pos`` / ``yaw`` (deg) place the mount.
+    """
     scene = mujoco.MjSpec.from_file(str(scene_file))
     _remove_bundled_panda(scene)
     robot.option = scene.option  # the scene's physics options rule; aligned, attaching reports no conflict
+    notes: list[str] = []
+    if gripper is not None:
+        notes.append(_attach_gripper(robot, gripper))
     standalone = _compile(robot)
-    site = mujoco.mj_name2id(standalone, mujoco.mjtObj.mjOBJ_SITE, ee_site)
-    if site < 0:
-        raise CompositionError(f"the robot has no site named {ee_site!r}")
-    body = robot.body(standalone.body(standalone.site_bodyid[site]).name)
-    _add_tcp(robot, standalone, body, site, ee_site)
-    _add_wrist_camera(robot, standalone, body, site)
+    if standalone.nu == 0:
+        raise CompositionError("the robot file has no actuators: mjteleop drives an arm through its actuators")
+    body, site = _end_effector(robot, standalone, ee_site, ee_body, ee_offset)
+    _require_actuated_chain(standalone, int(standalone.site_bodyid[site]) if site >= 0 else standalone.body(body.name).id,
+                            ee_site or ee_body)
+    if site >= 0:
+        _add_tcp(robot, standalone, body, site, standalone.site(site).name)
+        tcp_pos, tcp_quat = standalone.site_pos[site].copy(), standalone.site_quat[site].copy()
+    else:
+        tcp_pos, tcp_quat = np.asarray(ee_offset if ee_offset is not None else np.zeros(3), dtype=float), np.array([1.0, 0, 0, 0])
+        body.add_site(name=TCP_SITE, pos=tcp_pos, size=[0.005, 0.005, 0.005], group=3)
+    _add_wrist_camera(robot, standalone, body, tcp_pos, tcp_quat)
     _name_geoms(robot)
-    root = robot.body(standalone.body(_root_body(standalone, int(standalone.site_bodyid[site]))).name)
+    root = robot.body(standalone.body(_root_body(standalone, standalone.body(body.name).id)).name)
+    root.pos = np.zeros(3)  # the root's own offset in its file: the robot stands on the mount
     mount = scene.body(MOUNT)
+    _place_mount(mount, pos, yaw)
     if robot.body(MOUNT.removeprefix(PREFIX)) is not None:
         mount.name = RENAMED_MOUNT  # the robot brings its own robot0_base
-    mount.add_frame().attach_body(root, PREFIX, "")
+    with _mujoco_warnings():
+        mount.add_frame().attach_body(root, PREFIX, "")
     for key in list(scene.keys):  # the robot's own keys, namespaced; the scene gets one home
         scene.delete(key)
-    _add_home(scene, standalone)
-    return Scene.from_spec(scene)
+    notes.append(_add_home(scene, standalone, home_qpos))
+    return Scene.from_spec(scene), notes
 
 
-def task_scene(
-    task: str, robot: str = "panda", robot_xml: str | Path | None = None, ee_site: str | None = None
-) -> tuple[Scene | None, Robot]:
-    """Scene and robot of a task: the bundled ones (None, PANDA), Menagerie's Panda, or any MJCF arm."""
+@dataclass(frozen=True)
+class RobotOptions:
+    """Which robot a task scene gets and where: what the CLI's robot flags fill in (the gymnasium envs reuse it)."""
+
+    robot: str = "panda"  # one of ROBOTS, unless robot_xml is given
+    robot_xml: str | Path | None = None
+    ee_site: str | None = None
+    ee_body: str | None = None
+    ee_offset: Sequence[float] | None = None  # m in the ee_body's frame
+    gripper_xml: str | Path | None = None
+    gripper_open: str | None = None  # "low" or "high": which end of the gripper's ctrl range opens
+    robot_pos: Sequence[float] | None = None  # the mount's world position (default robosuite's)
+    robot_yaw: float = 0.0  # deg about world z
+    home_qpos: Sequence[float] | None = None  # arm joints of the home pose
+
+
+def task_scene(task: str, options: RobotOptions = RobotOptions()) -> tuple[Scene | None, Robot, list[str]]:
+    """Scene, robot and notes of a task: the bundled ones (None, PANDA), Menagerie's Panda, or any MJCF arm."""
     if task not in TASKS:
         raise CompositionError(f"unknown task {task!r}; choose one of: {', '.join(TASKS)}")
     scene_file = model_path(TASKS[task].scene)
-    if robot_xml is not None:
-        if ee_site is None:
-            raise CompositionError("--robot-xml needs --ee-site, the robot's end-effector site")
-        scene = compose(scene_file, load_robot_spec(robot_xml), ee_site)
-        return scene, Robot(Path(robot_xml).stem, PREFIX + TCP_SITE)
-    if robot == "panda":
-        return None, PANDA
-    if robot == "menagerie-panda":
-        scene = compose(scene_file, menagerie_panda(menagerie_panda_path()))
-        return scene, Robot("menagerie-panda", PREFIX + TCP_SITE, velocity_limits=PANDA.velocity_limits)
-    raise CompositionError(f"unknown robot {robot!r}; choose one of: {', '.join(ROBOTS)}, or give --robot-xml")
+    o = options
+    placement = dict(pos=o.robot_pos, yaw=o.robot_yaw, home_qpos=o.home_qpos)
+    if o.robot_xml is not None:
+        if (o.ee_site is None) == (o.ee_body is None):
+            raise CompositionError("--robot-xml needs --ee-site NAME or --ee-body NAME, the robot's end effector")
+        if o.ee_offset is not None and o.ee_body is None:
+            raise CompositionError("--ee-offset goes with --ee-body")
+        gripper = load_robot_spec(o.gripper_xml) if o.gripper_xml is not None else None
+        scene, notes = compose(scene_file, load_robot_spec(o.robot_xml), o.ee_site, ee_body=o.ee_body,
+                               ee_offset=o.ee_offset, gripper=gripper, **placement)
+        return scene, Robot(Path(o.robot_xml).stem, PREFIX + TCP_SITE, gripper_open=o.gripper_open), notes
+    if o.ee_site is not None or o.ee_body is not None or o.gripper_xml is not None:
+        raise CompositionError("--ee-site, --ee-body and --gripper-xml go with --robot-xml")
+    if o.robot == "panda":
+        if o.robot_pos is None and o.robot_yaw == 0.0 and o.home_qpos is None:
+            return None, PANDA, []
+        return _placed_panda(scene_file, **placement), PANDA, []
+    if o.robot == "menagerie-panda":
+        scene, notes = compose(scene_file, menagerie_panda(menagerie_panda_path()), **placement)
+        return scene, Robot("menagerie-panda", PREFIX + TCP_SITE, velocity_limits=PANDA.velocity_limits,
+                            gripper_open=o.gripper_open), notes
+    raise CompositionError(f"unknown robot {o.robot!r}; choose one of: {', '.join(ROBOTS)}, or give --robot-xml")
+
+
+def _placed_panda(scene_file: Path, pos: Sequence[float] | None, yaw: float, home_qpos: Sequence[float] | None) -> Scene:
+    """The bundled scene with its mount moved or turned, or another home."""
+    scene = mujoco.MjSpec.from_file(str(scene_file))
+    _place_mount(scene.body(MOUNT), pos, yaw)
+    if home_qpos is not None:
+        model = scene.compile()
+        arm = Arm.find(model, PANDA.tcp_site, home_key=None)
+        key = scene.keys[0]
+        qpos = np.array(key.qpos)
+        qpos[arm.qpos_adr] = _checked_home(home_qpos, arm)
+        key.qpos = qpos
+        ctrl = np.array(key.ctrl)
+        ctrl[arm.actuator_ids] = qpos[arm.qpos_adr]
+        key.ctrl = ctrl
+    return Scene.from_spec(scene)
+
+
+def _place_mount(mount: mujoco.MjsBody, pos: Sequence[float] | None, yaw: float) -> None:
+    if pos is not None:
+        mount.pos = np.asarray(pos, dtype=float)
+    if yaw:
+        half = math.radians(yaw) / 2
+        mount.quat = np.array([math.cos(half), 0.0, 0.0, math.sin(half)])
+
+
+def _checked_home(home_qpos: Sequence[float], arm: Arm) -> np.ndarray:
+    home = np.asarray(home_qpos, dtype=float)
+    if home.shape != (arm.dof,):
+        raise CompositionError(f"--home-qpos has {home.size} values; the arm has {arm.dof} joints")
+    low, high = arm.joint_range.T
+    if np.any(home < low) or np.any(home > high):
+        raise CompositionError(f"--home-qpos {home.tolist()} is outside the joint limits")
+    return home
 
 
 # -- pieces ------------------------------------------------------------------------------------
@@ -167,6 +270,39 @@ def _root_body(model: mujoco.MjModel, body: int) -> int:
     return body
 
 
+def _sites(model: mujoco.MjModel) -> str:
+    names = [model.site(i).name for i in range(model.nsite) if model.site(i).name]
+    return ", ".join(names) if names else "none"
+
+
+def _end_effector(robot: mujoco.MjSpec, model: mujoco.MjModel, ee_site: str | None, ee_body: str | None,
+                  ee_offset: Sequence[float] | None) -> tuple[mujoco.MjsBody, int]:
+    """The body carrying the end effector and the site id (-1 for a body frame), by the user's names."""
+    if ee_body is not None:
+        for name in (ee_body, GRIPPER_PREFIX + ee_body):
+            if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) > 0:
+                return robot.body(name), -1
+        bodies = ", ".join(model.body(i).name for i in range(1, model.nbody) if model.body(i).name)
+        raise CompositionError(f"the robot has no body named {ee_body!r}; its bodies: {bodies}")
+    assert ee_site is not None
+    for name in (ee_site, GRIPPER_PREFIX + ee_site):
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if site >= 0:
+            return robot.body(model.body(model.site_bodyid[site]).name), site
+    raise CompositionError(f"the robot has no site named {ee_site!r}; its sites: {_sites(model)} (or use --ee-body NAME)")
+
+
+def _require_actuated_chain(model: mujoco.MjModel, body: int, user_name: str | None) -> None:
+    """The user's end effector must hang from actuated hinge or slide joints."""
+    chain = chain_joints(model, body)
+    if chain.size == 0 or np.all(joint_actuators(model, chain) < 0):
+        where = model.body(body).name or f"body #{body}"
+        raise CompositionError(
+            f"{user_name!r} is on {where!r}, which no actuated hinge or slide joint moves; pick a site on the arm's "
+            f"last link or beyond it (sites: {_sites(model)})"
+        )
+
+
 def _add_tcp(robot: mujoco.MjSpec, model: mujoco.MjModel, body: mujoco.MjsBody, site: int, ee_site: str) -> None:
     """A site named ``tcp`` at the end effector (the end-effector site itself when so named)."""
     if ee_site == TCP_SITE:
@@ -178,17 +314,80 @@ def _add_tcp(robot: mujoco.MjSpec, model: mujoco.MjModel, body: mujoco.MjsBody, 
     )
 
 
-def _add_wrist_camera(robot: mujoco.MjSpec, model: mujoco.MjModel, body: mujoco.MjsBody, site: int) -> None:
+def _add_wrist_camera(robot: mujoco.MjSpec, model: mujoco.MjModel, body: mujoco.MjsBody, tcp_pos: np.ndarray,
+                      tcp_quat: np.ndarray) -> None:
     """robosuite's eye-in-hand camera beside the TCP, looking along it, unless the robot has one."""
     if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, WRIST_CAMERA) >= 0:
         return
     site_rot = np.zeros(9)
-    mujoco.mju_quat2Mat(site_rot, model.site_quat[site])
+    mujoco.mju_quat2Mat(site_rot, tcp_quat)
     site_rot = site_rot.reshape(3, 3)
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, (site_rot @ WRIST_CAMERA_ROT).ravel())
-    pos = model.site_pos[site] + site_rot @ WRIST_CAMERA_POS
+    pos = tcp_pos + site_rot @ WRIST_CAMERA_POS
     body.add_camera(name=WRIST_CAMERA, pos=pos, quat=quat, fovy=WRIST_CAMERA_FOVY)
+
+
+def _attach_gripper(robot: mujoco.MjSpec, gripper: mujoco.MjSpec) -> str:
+    """Attach the gripper of ``gripper``'s file at the robot's flange; returns a note saying where."""
+    robot_model, gripper_model = _compile(robot), _compile(gripper)
+    root = _gripper_root(gripper_model)
+    part = gripper.body(gripper_model.body(root).name)
+    part.pos = np.zeros(3)  # the gripper's mount frame goes onto the flange frame
+    part.quat = np.array([1.0, 0.0, 0.0, 0.0])
+    flange_body = _last_link(robot_model)
+    sites = [i for i in range(robot_model.nsite) if robot_model.site_bodyid[i] == flange_body]
+    named = [i for i in sites if robot_model.site(i).name == FLANGE_SITE]
+    with _mujoco_warnings():
+        if named or len(sites) == 1:
+            flange = robot_model.site((named or sites)[0]).name
+            robot.site(flange).attach_body(part, GRIPPER_PREFIX, "")
+            where = f"site {flange!r}"
+        else:
+            flange = robot_model.body(flange_body).name
+            robot.body(flange).add_frame().attach_body(part, GRIPPER_PREFIX, "")
+            where = f"body {flange!r}"
+    return f"gripper: {gripper_model.body(root).name!r} and below attached at the robot's {where} (prefix {GRIPPER_PREFIX})"
+
+
+def _jointed(model: mujoco.MjModel) -> np.ndarray:
+    """Per body: whether it or a body below it has a joint."""
+    has = model.body_jntnum > 0
+    for body in range(model.nbody - 1, 0, -1):
+        if has[body]:
+            has[model.body_parentid[body]] = True
+    return has
+
+
+def _last_link(model: mujoco.MjModel) -> int:
+    """The deepest body of the robot's serial chain of actuated joints (where a gripper goes)."""
+    actuated = set(joint_actuators(model, np.arange(model.njnt)).tolist()) - {-1}
+    driven = {int(model.actuator_trnid[a, 0]) for a in actuated}
+    deepest, depth = -1, -1
+    for j in driven:
+        body = int(model.jnt_bodyid[j])
+        d = len(chain_joints(model, body))
+        if d > depth:
+            deepest, depth = body, d
+    if deepest < 0:
+        raise CompositionError("the robot has no actuated joint to attach a gripper after")
+    return deepest
+
+
+def _gripper_root(model: mujoco.MjModel) -> int:
+    """The gripper's top body in its file: below the last arm joint above the palm (where the fingers branch)."""
+    jointed = _jointed(model)
+    body, path = 0, []
+    while True:
+        children = [c for c in range(1, model.nbody) if model.body_parentid[c] == body and jointed[c]]
+        if len(children) != 1:
+            break
+        body = children[0]
+        path.append(body)
+    if len(children) < 2:
+        raise CompositionError("the gripper file has no fingers: no body with two moving children")
+    with_joints = [k for k, b in enumerate(path) if model.body_jntnum[b] > 0]
+    return path[with_joints[-1] + 1] if with_joints else path[0]
 
 
 def _name_geoms(robot: mujoco.MjSpec) -> None:
@@ -199,8 +398,8 @@ def _name_geoms(robot: mujoco.MjSpec) -> None:
                 geom.name = f"{body.name or 'body'}_geom{k}"
 
 
-def _add_home(scene: mujoco.MjSpec, robot: mujoco.MjModel) -> None:
-    """The scene's ``home`` key: the robot's own home (or its reference pose) and the scene's rest."""
+def _add_home(scene: mujoco.MjSpec, robot: mujoco.MjModel, home_qpos: Sequence[float] | None) -> str:
+    """The scene's ``home`` key (given joints, the robot's own home, or one found by IK); returns the note."""
     try:
         model = scene.compile()
     except ValueError as exc:
@@ -222,11 +421,52 @@ def _add_home(scene: mujoco.MjSpec, robot: mujoco.MjModel) -> None:
         if scene_act < 0:
             continue
         ctrl[scene_act] = robot.key_ctrl[key, a] if key >= 0 else 0.0
+    arm = Arm.find(model, PREFIX + TCP_SITE, home_key=None)
+    if home_qpos is not None:
+        qpos[arm.qpos_adr] = _checked_home(home_qpos, arm)
+        note = "home: the given --home-qpos"
+    elif key >= 0:
+        note = "home: the robot's keyframe 'home'"
+    else:
+        joints = [model.joint(j).name for j in arm.joint_ids]
+        ik_model = kinematic_model(scene, joints)
+        ik_arm = Arm.find(ik_model, PREFIX + TCP_SITE, joints=joints, home_key=None)
+        mount = _mount_rotation(model)
+        orientation = 1.0 if arm.dof >= 6 else 0.0
+        home = find_home(ik_model, ik_arm, HOME_POSITION, mount @ POINTING_DOWN, orientation_cost=orientation)
+        qpos[arm.qpos_adr] = home.qpos
+        note = (f"home: no keyframe, found one by IK (end effector {HOME_POSITION[2] - 0.8:.2f} m above the table centre, "
+                f"pointing down; Jacobian conditioning {home.conditioning:.2f}); --home-qpos sets another")
+    for j, a in zip(arm.joint_ids, arm.actuator_ids):  # position servos hold the home from the first step
+        if a >= 0 and int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT) and model.actuator_biastype[a]:
+            ctrl[a] = qpos[model.jnt_qposadr[j]]
     scene.add_key(name="home", qpos=qpos, ctrl=ctrl)
+    return note
+
+
+def _mount_rotation(model: mujoco.MjModel) -> np.ndarray:
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    name = RENAMED_MOUNT if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, RENAMED_MOUNT) >= 0 else MOUNT
+    return data.xmat[model.body(name).id].reshape(3, 3).copy()
 
 
 def _qpos_width(joint_type: int) -> int:
     return {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}.get(joint_type, 1)
+
+
+@contextlib.contextmanager
+def _mujoco_warnings() -> Iterator[None]:
+    """MuJoCo's attach and compile warnings, each said once on one line."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        yield
+    seen: set[str] = set()
+    for w in caught:
+        line = " ".join(str(w.message).split())
+        if line not in seen:
+            seen.add(line)
+            warnings.warn(line, stacklevel=3)
 
 
 @contextlib.contextmanager

@@ -18,6 +18,7 @@ class Robot:
     velocity_limits: tuple[float, ...] | None = None
     joints: tuple[str, ...] | None = None
     gripper_actuator: str | None = None
+    gripper_open: str | None = None  # "low" or "high" overrides the open end found from the model
 
 
 def hand_geoms(model: mujoco.MjModel, arm: Arm) -> list[str]:

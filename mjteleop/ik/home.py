@@ -1,0 +1,85 @@
+"""A home pose for an arm whose model has none: the end effector at a given pose, away from singularities."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mink
+import mujoco
+import numpy as np
+
+from mjteleop.errors import MjteleopError
+from mjteleop.sim.arm import Arm
+
+ATTEMPTS = 12  # starting postures tried (mid-range first, then seeded random ones)
+ITERATIONS = 300  # IK iterations per attempt
+POSITION_TOLERANCE = 1e-3  # m
+ANGLE_TOLERANCE = 1e-2  # rad
+
+
+class HomeError(MjteleopError):
+    """No joint configuration reaches the home pose."""
+
+
+@dataclass(frozen=True)
+class Home:
+    """Arm joint positions of a home pose, how well conditioned it is and how far from the limits."""
+
+    qpos: np.ndarray
+    conditioning: float  # smallest singular value of the end effector's Jacobian
+    limit_margin: float  # rad (or m) to the nearest joint limit
+
+
+def find_home(model: mujoco.MjModel, arm: Arm, position: np.ndarray, rotation: np.ndarray,
+              orientation_cost: float = 1.0, seed: int = 0) -> Home:
+    """Arm joints that put the end effector at ``position`` / ``rotation`` (world, 3x3), best conditioned.
+
+    Several starting postures are solved with mink to convergence; among those that reach the pose
+    the one with the largest smallest singular value of the Jacobian (farthest from a singularity),
+    weighted by the distance to the joint limits, wins. Deterministic for a given ``seed``.
+    """
+    low, high = arm.joint_range.T
+    finite_low = np.where(np.isfinite(low), low, -np.pi)
+    finite_high = np.where(np.isfinite(high), high, np.pi)
+    rng = np.random.default_rng(seed)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.asarray(rotation, dtype=float).ravel())
+    target = mink.SE3(np.r_[quat, position])
+    frame = mink.FrameTask(arm.frame_name(model), arm.frame_type, position_cost=1.0, orientation_cost=orientation_cost,
+                           lm_damping=1e-3)
+    frame.set_target(target)
+    posture = mink.PostureTask(model, cost=1e-3)
+    limits = [mink.ConfigurationLimit(model, min_distance_from_limits=0.05)]
+    configuration = mink.Configuration(model)
+    best: Home | None = None
+    for attempt in range(ATTEMPTS):
+        start = model.qpos0.copy()
+        mid = 0.5 * (finite_low + finite_high)
+        start[arm.qpos_adr] = mid if attempt == 0 else rng.uniform(finite_low, finite_high)
+        configuration.update(start)
+        posture.set_target(start)
+        for _ in range(ITERATIONS):
+            velocity = mink.solve_ik(configuration, [frame, posture], 0.1, "daqp", damping=1e-3, limits=limits)
+            configuration.integrate_inplace(velocity, 0.1)
+        error = frame.compute_error(configuration)
+        if np.linalg.norm(error[:3]) > POSITION_TOLERANCE or np.linalg.norm(error[3:]) * orientation_cost > ANGLE_TOLERANCE:
+            continue
+        q = configuration.q[arm.qpos_adr].copy()
+        jacobian = frame.compute_jacobian(configuration)[:, arm.dof_adr]
+        if orientation_cost == 0.0:
+            jacobian = jacobian[:3]
+        conditioning = float(np.linalg.svd(jacobian, compute_uv=False)[-1])
+        margin = float(np.min(np.r_[q - low, high - q]))
+        home = Home(q, conditioning, margin)
+        if best is None or _score(home) > _score(best):
+            best = home
+    if best is None:
+        raise HomeError(
+            f"no arm posture puts {arm.frame_name(model)!r} at {np.round(position, 3).tolist()} pointing down "
+            f"(tried {ATTEMPTS} starts); give the home joints with --home-qpos"
+        )
+    return best
+
+
+def _score(home: Home) -> float:
+    return home.conditioning * min(1.0, home.limit_margin / 0.3)

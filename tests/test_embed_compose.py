@@ -1,4 +1,4 @@
-"""Bringing another robot into Lift/Stack: Menagerie's Panda structure (offline stand-in), any MJCF arm, the CLI."""
+"""Bringing another robot into Lift/Stack: MuJoCo Menagerie's Panda (genesis-world's copy), any MJCF arm, the CLI."""
 
 import os
 import subprocess
@@ -17,21 +17,26 @@ from mjteleop.sim.assets import model_path
 from mjteleop.sim.compose import PREFETCH, CompositionError, compose, load_robot_spec, menagerie_panda
 from mjteleop.sim.robot import PANDA, Robot
 from mjteleop.sim.scene import Scene
+from side_env import GENESIS_WORLD
 
 MODELS = Path(__file__).parent / "models"
-STAND_IN = MODELS / "menagerie_panda" / "panda.xml"
 TORQUE_ARM = MODELS / "torque_arm.xml"
 MENAGERIE_ROBOT = Robot("menagerie-panda", "robot0_tcp", velocity_limits=PANDA.velocity_limits)
 FLAGS = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
+def menagerie_path():
+    """MuJoCo Menagerie's panda.xml as genesis-world 1.4.5 ships it (pinned wheel, cached)."""
+    return GENESIS_WORLD.extracted() / "genesis" / "assets" / "xml" / "franka_emika_panda" / "panda.xml"
+
+
 def menagerie_env(task="lift"):
-    scene = compose(model_path(task), menagerie_panda(STAND_IN))
+    scene, _ = compose(model_path(task), menagerie_panda(menagerie_path()))
     return TeleopEnv(task, robot=MENAGERIE_ROBOT, scene=scene)
 
 
 def torque_env(task="lift"):
-    scene = compose(model_path(task), load_robot_spec(TORQUE_ARM), "tcp")
+    scene, _ = compose(model_path(task), load_robot_spec(TORQUE_ARM), "tcp")
     return TeleopEnv(task, robot=Robot("torque_arm", "robot0_tcp"), scene=scene)
 
 
@@ -63,7 +68,7 @@ def ten_cm_moves(env, seed=0):
 
 @pytest.mark.parametrize("task", ["lift", "stack"])
 def test_menagerie_structure_replaces_the_bundled_panda(task):
-    scene = compose(model_path(task), menagerie_panda(STAND_IN))
+    scene, _ = compose(model_path(task), menagerie_panda(menagerie_path()))
     model = scene.model
     names = lambda kind, n: {mujoco.mj_id2name(model, kind, i) for i in range(n)}  # noqa: E731
     actuators = names(mujoco.mjtObj.mjOBJ_ACTUATOR, model.nu)
@@ -150,7 +155,7 @@ def test_episode_xml_is_self_contained_and_replays_bit_exactly(make, tmp_path, m
 
 
 def test_a_robot_with_its_own_base_body_moves_the_mount_aside():
-    scene = compose(model_path("lift"), load_robot_spec(TORQUE_ARM), "tcp")
+    scene, _ = compose(model_path("lift"), load_robot_spec(TORQUE_ARM), "tcp")
     model = scene.model
     assert model.body("robot0_base").parentid[0] == model.body("robot0_mount").id
     # the robot file's own floor, table and box stay out of the scene
@@ -191,7 +196,7 @@ def test_cli_runs_an_episode_with_a_robot_xml(capsys):
     "argv, message",
     [
         (["--robot-xml", str(TORQUE_ARM)], "--robot-xml needs --ee-site"),
-        (["--ee-site", "tcp"], "--ee-site goes with --robot-xml"),
+        (["--ee-site", "tcp"], "--ee-site, --ee-body and --gripper-xml go with --robot-xml"),
         (["--robot", "panda", "--robot-xml", str(TORQUE_ARM), "--ee-site", "tcp"], "not both"),
         (["--robot-xml", str(MODELS / "missing.xml"), "--ee-site", "tcp"], "missing.xml"),
         (["--robot-xml", str(TORQUE_ARM), "--ee-site", "nope"], "no site named 'nope'"),

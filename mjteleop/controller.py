@@ -145,7 +145,7 @@ class TeleopController:
         for act in range(model.nu):
             if act not in used:
                 moved = ", ".join(model.joint(j).name for j in actuator_joints(model, act)) or "no joint"
-                notes.append(f"actuator {model.actuator(act).name} (moves {moved}) is not used")
+                notes.append(f"actuator {model.actuator(act).name or f'#{act}'} (moves {moved}) is not used")
         if obstacle_geoms and not hand:
             notes.append("no named colliding geom on the hand: obstacle avoidance is off")
         self._summary = self._describe(spec is not None, ik_model, hand, notes)
@@ -236,14 +236,14 @@ class TeleopController:
             # Several candidates are one gripper only when each drives its own single finger joint.
             moved = [actuator_joints(model, a) for a in candidates]
             if any(len(m) != 1 for m in moved) or len({m[0] for m in moved}) != len(moved):
-                names = ", ".join(model.actuator(a).name for a in candidates)
+                names = ", ".join(model.actuator(a).name or f"#{a}" for a in candidates)
                 raise ArmSpecError(f"several actuators could be the gripper ({names}): name them with gripper=")
         return candidates
 
     def _describe(self, reduced: bool, ik_model: mujoco.MjModel, hand: list[str], notes: list[str]) -> str:
         model, arm = self.model, self.arm
         joints = ", ".join(model.joint(j).name for j in arm.joint_ids)
-        actuators = ", ".join(model.actuator(a).name for a in arm.actuator_ids)
+        actuators = ", ".join(model.actuator(a).name or f"#{a}" for a in arm.actuator_ids)
         if self.driver_type is TorqueDriver:
             drive = (
                 f"torque motors ({actuators}): joint PD at {self.gains.frequency:g} Hz, damping ratio "

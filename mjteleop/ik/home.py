@@ -11,7 +11,7 @@ import numpy as np
 from mjteleop.errors import MjteleopError
 from mjteleop.sim.arm import Arm
 
-ATTEMPTS = 12  # starting postures tried (mid-range first, then seeded random ones)
+ATTEMPTS = 8  # starting postures tried (mid-range first, then seeded random ones)
 ITERATIONS = 300  # IK iterations per attempt
 POSITION_TOLERANCE = 1e-3  # m
 ANGLE_TOLERANCE = 1e-2  # rad
@@ -58,11 +58,12 @@ def find_home(model: mujoco.MjModel, arm: Arm, position: np.ndarray, rotation: n
         start[arm.qpos_adr] = mid if attempt == 0 else rng.uniform(finite_low, finite_high)
         configuration.update(start)
         posture.set_target(start)
-        for _ in range(ITERATIONS):
+        for iteration in range(ITERATIONS):
             velocity = mink.solve_ik(configuration, [frame, posture], 0.1, "daqp", damping=1e-3, limits=limits)
             configuration.integrate_inplace(velocity, 0.1)
-        error = frame.compute_error(configuration)
-        if np.linalg.norm(error[:3]) > POSITION_TOLERANCE or np.linalg.norm(error[3:]) * orientation_cost > ANGLE_TOLERANCE:
+            if iteration % 20 == 19 and _reached(frame.compute_error(configuration), orientation_cost, 0.1):
+                break
+        if not _reached(frame.compute_error(configuration), orientation_cost):
             continue
         q = configuration.q[arm.qpos_adr].copy()
         jacobian = frame.compute_jacobian(configuration)[:, arm.dof_adr]
@@ -79,6 +80,12 @@ def find_home(model: mujoco.MjModel, arm: Arm, position: np.ndarray, rotation: n
             f"(tried {ATTEMPTS} starts); give the home joints with --home-qpos"
         )
     return best
+
+
+def _reached(error: np.ndarray, orientation_cost: float, scale: float = 1.0) -> bool:
+    """Within the tolerances (times ``scale``)."""
+    angle = np.linalg.norm(error[3:]) if orientation_cost else 0.0
+    return bool(np.linalg.norm(error[:3]) <= POSITION_TOLERANCE * scale and angle <= ANGLE_TOLERANCE * scale)
 
 
 def _score(home: Home) -> float:

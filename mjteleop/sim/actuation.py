@@ -227,10 +227,11 @@ class PositionServoDriver(JointDriver):
 class TorqueDriver(JointDriver):
     """Joint-space PD with gravity compensation on torque motors, recomputed every substep.
 
-    tau = kp (q* - q) + kd (qd* - qd) + qfrc_bias - qfrc_gravcomp, where q* ramps across the
-    control step and qd* is the ramp's velocity. ``kp`` and ``kd`` follow :class:`PDGains`
-    from the diagonal of the joint-space inertia at reset, so every joint gets the same
-    bandwidth whatever its size.
+    tau = M (kp (q* - q) + kd (qd* - qd)) + qfrc_bias - qfrc_gravcomp, where q* ramps across the
+    control step, qd* is the ramp's velocity and M is the arm's block of the joint-space inertia,
+    refreshed every control step. ``kp`` and ``kd`` follow :class:`PDGains`, so every joint motion,
+    coupled ones included, gets the same bandwidth: diagonal gains alone let a light coupled mode
+    (two aligned joints turning against each other) ring at its own, much higher frequency.
     """
 
     state_dependent = True
@@ -249,34 +250,43 @@ class TorqueDriver(JointDriver):
         self.gains = gains
         ids = arm.actuator_ids
         self._ctrl_per_torque = 1.0 / (model.actuator_gainprm[ids, 0] * model.actuator_gear[ids, 0])
-        self.kp = np.zeros(arm.dof)
-        self.kd = np.zeros(arm.dof)
+        omega = 2.0 * np.pi * gains.frequency
+        self.kp = omega * omega
+        self.kd = 2.0 * gains.damping_ratio * omega
+        self.inertia = np.zeros((arm.dof, arm.dof))
         self._q = np.zeros(arm.dof)
         self._qd = np.zeros(arm.dof)
+        self._acc = np.zeros(arm.dof)
         self._tau = np.zeros(arm.dof)
         self._tmp = np.zeros(arm.dof)
-        self._inertia = np.zeros((model.nv, model.nv))
+        self._full = np.zeros((model.nv, model.nv))
+        self._block = np.ix_(arm.dof_adr, arm.dof_adr)
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
-        """Set the gains from the current joint-space inertia, then hold ``targets``."""
-        mujoco.mj_fullM(self.model, self.data, self._inertia)
-        dofs = self.arm.dof_adr
-        inertia = self._inertia[dofs, dofs]
-        omega = 2.0 * np.pi * self.gains.frequency
-        self.kp[:] = inertia * omega * omega
-        self.kd[:] = inertia * 2.0 * self.gains.damping_ratio * omega
+        """Take the current joint-space inertia, then hold ``targets``."""
+        self._refresh_inertia()
         super().reset(targets, gripper)
+
+    def begin(self, targets: np.ndarray) -> None:
+        self._refresh_inertia()
+        super().begin(targets)
+
+    def _refresh_inertia(self) -> None:
+        mujoco.mj_fullM(self.model, self.data, self._full)
+        self.inertia[:] = self._full[self._block]
 
     def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
         data, arm = self.data, self.arm
         np.take(data.qpos, arm.qpos_adr, out=self._q)
         np.take(data.qvel, arm.dof_adr, out=self._qd)
-        tau, tmp = self._tau, self._tmp
-        np.subtract(targets, self._q, out=tau)
-        tau *= self.kp
+        acc, tmp = self._acc, self._tmp
+        np.subtract(targets, self._q, out=acc)
+        acc *= self.kp
         np.subtract(velocity, self._qd, out=tmp)
         tmp *= self.kd
-        tau += tmp
+        acc += tmp
+        tau = self._tau
+        np.matmul(self.inertia, acc, out=tau)
         tau += data.qfrc_bias[arm.dof_adr]
         tau -= data.qfrc_gravcomp[arm.dof_adr]
         tau *= self._ctrl_per_torque

@@ -28,7 +28,6 @@ import numpy as np
 
 from mjteleop.errors import MjteleopError
 from mjteleop.ik.home import find_home
-from mjteleop.ik.kinematic_model import kinematic_model
 from mjteleop.sim.arm import Arm, chain_joints, joint_actuators
 from mjteleop.sim.assets import model_path
 from mjteleop.sim.robot import PANDA, Robot
@@ -128,11 +127,11 @@ def compose(
     _remove_bundled_panda(scene)
     robot.option = scene.option  # the scene's physics options rule; aligned, attaching reports no conflict
     notes: list[str] = []
+    if not robot.actuators:
+        raise CompositionError("the robot file has no actuators: mjteleop drives an arm through its actuators")
     if gripper is not None:
         notes.append(_attach_gripper(robot, gripper))
     standalone = _compile(robot)
-    if standalone.nu == 0:
-        raise CompositionError("the robot file has no actuators: mjteleop drives an arm through its actuators")
     body, site = _end_effector(robot, standalone, ee_site, ee_body, ee_offset)
     _require_actuated_chain(standalone, int(standalone.site_bodyid[site]) if site >= 0 else standalone.body(body.name).id,
                             ee_site or ee_body)
@@ -428,12 +427,8 @@ def _add_home(scene: mujoco.MjSpec, robot: mujoco.MjModel, home_qpos: Sequence[f
     elif key >= 0:
         note = "home: the robot's keyframe 'home'"
     else:
-        joints = [model.joint(j).name for j in arm.joint_ids]
-        ik_model = kinematic_model(scene, joints)
-        ik_arm = Arm.find(ik_model, PREFIX + TCP_SITE, joints=joints, home_key=None)
-        mount = _mount_rotation(model)
         orientation = 1.0 if arm.dof >= 6 else 0.0
-        home = find_home(ik_model, ik_arm, HOME_POSITION, mount @ POINTING_DOWN, orientation_cost=orientation)
+        home = find_home(model, arm, HOME_POSITION, _mount_rotation(model) @ POINTING_DOWN, orientation_cost=orientation)
         qpos[arm.qpos_adr] = home.qpos
         note = (f"home: no keyframe, found one by IK (end effector {HOME_POSITION[2] - 0.8:.2f} m above the table centre, "
                 f"pointing down; Jacobian conditioning {home.conditioning:.2f}); --home-qpos sets another")

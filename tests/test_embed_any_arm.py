@@ -95,7 +95,7 @@ def test_tracking_drift_and_no_lurch(name):
     after_1s = max(m[2] for m in moves)
     at_end = max(m[3] for m in moves)
     print(f"{name}: 10 cm moves {after_1s:.2f} mm after 1 s ({at_end:.2f} mm after 2 s); first second at zero command "
-          f"{lurch:.3f} mm; 10 s drift after it {drift:.4f} mm; joint-limit margin {margin:.2f} rad")
+          f"{lurch * 1e3:.2f} um; 10 s drift after it {drift * 1e3:.2f} um; joint-limit margin {margin:.2f} rad")
     assert after_1s < 5.0 and at_end < 5.0
     assert lurch < 5.0
     assert drift < 1.0
@@ -230,7 +230,7 @@ def test_a_home_outside_the_workspace_box_does_not_lurch():
     env.reset(0)
     assert env.obs["robot0_eef_pos"][2] > TABLE_WORKSPACE.upper[2]
     lurch, drift = zero_command_motion(env)
-    print(f"home above the box: first second {lurch:.4f} mm, then {drift:.4f} mm in 10 s")
+    print(f"home above the box: first second {lurch * 1e3:.2f} um, then {drift * 1e3:.2f} um in 10 s")
     assert lurch < 5.0 and drift < 1.0
     for _ in range(30):  # moving down is allowed, moving back up past the box is not
         env.step(np.r_[0, 0, -0.4, 0, 0, 0, -1])

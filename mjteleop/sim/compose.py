@@ -18,7 +18,6 @@ import contextlib
 import importlib
 import io
 import math
-import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -149,8 +148,7 @@ def compose(
     _place_mount(mount, pos, yaw)
     if robot.body(MOUNT.removeprefix(PREFIX)) is not None:
         mount.name = RENAMED_MOUNT  # the robot brings its own robot0_base
-    with _mujoco_warnings():
-        mount.add_frame().attach_body(root, PREFIX, "")
+    mount.add_frame().attach_body(root, PREFIX, "")
     for key in list(scene.keys):  # the robot's own keys, namespaced; the scene gets one home
         scene.delete(key)
     notes.append(_add_home(scene, standalone, home_qpos))
@@ -337,15 +335,14 @@ def _attach_gripper(robot: mujoco.MjSpec, gripper: mujoco.MjSpec) -> str:
     flange_body = _last_link(robot_model)
     sites = [i for i in range(robot_model.nsite) if robot_model.site_bodyid[i] == flange_body]
     named = [i for i in sites if robot_model.site(i).name == FLANGE_SITE]
-    with _mujoco_warnings():
-        if named or len(sites) == 1:
-            flange = robot_model.site((named or sites)[0]).name
-            robot.site(flange).attach_body(part, GRIPPER_PREFIX, "")
-            where = f"site {flange!r}"
-        else:
-            flange = robot_model.body(flange_body).name
-            robot.body(flange).add_frame().attach_body(part, GRIPPER_PREFIX, "")
-            where = f"body {flange!r}"
+    if named or len(sites) == 1:
+        flange = robot_model.site((named or sites)[0]).name
+        robot.site(flange).attach_body(part, GRIPPER_PREFIX, "")
+        where = f"site {flange!r}"
+    else:
+        flange = robot_model.body(flange_body).name
+        robot.body(flange).add_frame().attach_body(part, GRIPPER_PREFIX, "")
+        where = f"body {flange!r}"
     return f"gripper: {gripper_model.body(root).name!r} and below attached at the robot's {where} (prefix {GRIPPER_PREFIX})"
 
 
@@ -448,20 +445,6 @@ def _mount_rotation(model: mujoco.MjModel) -> np.ndarray:
 
 def _qpos_width(joint_type: int) -> int:
     return {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}.get(joint_type, 1)
-
-
-@contextlib.contextmanager
-def _mujoco_warnings() -> Iterator[None]:
-    """MuJoCo's attach and compile warnings, each said once on one line."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        yield
-    seen: set[str] = set()
-    for w in caught:
-        line = " ".join(str(w.message).split())
-        if line not in seen:
-            seen.add(line)
-            warnings.warn(line, stacklevel=3)
 
 
 @contextlib.contextmanager

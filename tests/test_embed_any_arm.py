@@ -334,3 +334,18 @@ def test_unnamed_actuators_are_driven_by_id():
     assert "torque motors (#0, #1, #2" in env.controller.summary()
     lurch, _ = zero_command_motion(env)
     assert lurch < 5.0
+
+
+def test_a_recorded_third_party_episode_replays_exactly(tmp_path, capsys):
+    """gym-hil's Panda: torque motors, a home found by IK and a gripper opening at ctrl 0, all rebuilt from the file."""
+    from mjteleop.data.replay import Replayer
+
+    out = tmp_path / "hil.hdf5"
+    assert record(out, *ROBOT_ARGS["gym-hil-panda"](), episodes=1) == 0, capsys.readouterr().err
+    replayer = Replayer(out, mode="actions")
+    try:
+        results = replayer.run(log=None)
+    finally:
+        replayer.close()
+    print(f"{len(results)} demo(s), max divergence {max(r.divergence for r in results):g}")
+    assert len(results) == 1 and results[0].divergence == 0.0

@@ -239,6 +239,16 @@ def test_a_home_outside_the_workspace_box_does_not_lurch():
     assert env.ik.target.position[2] <= TABLE_WORKSPACE.upper[2] + 1e-12
 
 
+def test_home_qpos_sets_the_bundled_pandas_home():
+    home = (0.3, 0.2, 0.0, -2.4, 0.0, 2.7, 0.785398)
+    scene, robot, _ = task_scene("lift", RobotOptions(home_qpos=home))
+    env = TeleopEnv("lift", robot=robot, scene=scene)
+    env.reset(0)
+    np.testing.assert_allclose(env.obs["robot0_joint_pos"], home)
+    lurch, _ = zero_command_motion(env)
+    assert lurch < 5.0
+
+
 def test_a_five_joint_arm_tracks_position_with_the_orientation_weighted_down():
     """UR5e + 2F-85 with wrist 3 held: 5 joints cannot reach a 6-D target; position wins, said in summary()."""
     scene, _, _ = task_scene("lift", ROBOT_OPTIONS["ur5e-2f85"]())

@@ -207,7 +207,7 @@ def _placed_panda(scene_file: Path, pos: Sequence[float] | None, yaw: float, hom
     if home_qpos is not None:
         model = scene.compile()
         arm = Arm.find(model, PANDA.tcp_site, home_key=None)
-        key = scene.keys[0]
+        key = scene.key("home")
         qpos = np.array(key.qpos)
         qpos[arm.qpos_adr] = _checked_home(home_qpos, arm)
         key.qpos = qpos

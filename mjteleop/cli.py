@@ -189,7 +189,7 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     # the names of mjteleop.sim.compose.ROBOTS (not imported here: MuJoCo loads after the GL choice)
     p.add_argument("--robot", default=None, choices=("panda", "menagerie-panda"),
                    help="panda (bundled, default) or menagerie-panda (MuJoCo Menagerie's, through robot_descriptions)")
-    p.add_argument("--robot-xml", default=None, metavar="PATH", help="any MJCF arm, put in place of the Panda (with --ee-site)")
+    p.add_argument("--robot-xml", default=None, metavar="PATH", help="any MJCF arm, put in place of the Panda (with --ee-site or --ee-body)")
     p.add_argument("--ee-site", default=None, metavar="NAME",
                    help="the end-effector site of the --robot-xml arm (or of its --gripper-xml); its z axis approaches")
     p.add_argument("--ee-body", default=None, metavar="NAME", help="instead of --ee-site: a body's frame as the end effector")

@@ -94,6 +94,8 @@ class TeleopController:
                 "pass spec= so the IK can hold it fixed"
             )
         joint_names = [model.joint(j).name for j in joint_ids]
+        if not all(joint_names):
+            raise ArmSpecError("the IK finds joints by name (mink): name every arm joint in the model")
         grippers = self._grippers(model, joint_ids, gripper)
         self.arm = Arm.find(
             model,
@@ -126,8 +128,6 @@ class TeleopController:
                                      f"cost {ik_settings.orientation_cost:g})")
         else:
             self.orientation_mode = "full pose"
-        if not joint_names or not all(joint_names):
-            raise ArmSpecError("the arm's joints need names for the IK (mink names them); name every arm joint in the model")
         ik_model = kinematic_model(spec, joint_names) if spec is not None else model
         hand = hand_geoms(model, self.arm) if obstacle_geoms else []
         self.ik = TeleopIK(

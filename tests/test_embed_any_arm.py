@@ -314,6 +314,8 @@ def test_an_arm_without_a_gripper_still_teleoperates_and_records(tmp_path, capsy
         (lambda: ["--robot-xml", menagerie("panda"), "--ee-body", "hand", "--home-qpos", "0,0"],
          "--home-qpos has 2 values; the arm has 7 joints"),
         (lambda: ["--robot-xml", menagerie("panda"), "--ee-body", "hand", "--robot-pos", "1,2"], "expected 3 comma-separated"),
+        (lambda: ["--robot-xml", menagerie("ur5e"), "--ee-site", "attachment_site", "--gripper-xml", menagerie("ur5e")],
+         "the gripper file has no fingers"),
     ],
 )
 def test_robot_errors_name_what_the_user_gave(args, message, capsys):

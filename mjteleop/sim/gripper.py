@@ -11,7 +11,7 @@ import numpy as np
 from mjteleop.errors import MjteleopError
 from mjteleop.sim.arm import Arm, actuator_joints, subtree
 
-SETTLE_TIME = 0.6  # s of simulation at each ctrl limit before the fingers are measured
+SETTLE_TIME = 0.25  # s of simulation at each ctrl limit before the fingers are measured (only the direction counts)
 MIN_STROKE = 1e-3  # m of finger separation change below which the direction counts as unknown
 OPEN_ENDS = ("low", "high")
 
@@ -64,7 +64,7 @@ def infer_open_ends(model: mujoco.MjModel, grippers: Sequence[int], arm: Arm, ho
             if abs(stroke) < MIN_STROKE:
                 ends.append(OpenEnd(True, f"{name}: fingers moved {abs(stroke) * 1e3:.1f} mm, assumed high = open"))
             else:
-                how = f"found: fingers {max(spread) * 1e3:.0f} mm apart open, {min(spread) * 1e3:.0f} mm closed"
+                how = f"found: fingers {abs(stroke) * 1e3:.0f} mm farther apart at this end after {SETTLE_TIME:g} s"
                 ends.append(OpenEnd(stroke > 0, how))
         return ends
     finally:

@@ -24,6 +24,7 @@ from mjteleop.sim.compose import CompositionError, RobotOptions, compose, load_r
 from mjteleop.sim.assets import model_path
 from mjteleop.sim.robot import Robot
 from side_env import GENESIS_WORLD, GYM_HIL
+from test_display_native import OVERLAY_ROWS, not_blank, screen, xserver  # noqa: F401 - fixtures
 from test_embed_compose import ten_cm_moves
 
 
@@ -361,3 +362,34 @@ def test_a_recorded_third_party_episode_replays_exactly(tmp_path, capsys):
         replayer.close()
     print(f"{len(results)} demo(s), max divergence {max(r.divergence for r in results):g}")
     assert len(results) == 1 and results[0].divergence == 0.0
+
+
+def test_an_arm_without_a_gripper_moves_in_the_viewer(screen):
+    """The bare UR5e in the real viewer under Xvfb: the expert drives it (grasping off) until the window is closed."""
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen(
+        [sys.executable, "-X", "faulthandler", "-m", "mjteleop", "lift", "--robot-xml", menagerie("ur5e"), "--ee-site", "attachment_site",
+         "--allow-no-gripper", "--device", "scripted", "--episodes", "1"],
+        env=screen.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        window = screen.wait_for_window(proc)
+        time.sleep(3.0)
+        first = screen.shot(window)
+        time.sleep(1.0)
+        second = screen.shot(window)
+        screen.close(window[0], proc)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    assert "no gripper found on ur5e: grasping is off" in err
+    not_blank(first)
+    changed = (np.abs(first[OVERLAY_ROWS:] - second[OVERLAY_ROWS:]).max(axis=2) > 30).mean()
+    print(f"bare UR5e in the viewer: {changed:.2%} of the scene's pixels changed in 1 s")
+    assert changed > 0.002

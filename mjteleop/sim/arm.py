@@ -33,15 +33,16 @@ def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, element: str | int) -> int:
 
 
 def mount_body(model: mujoco.MjModel, body: int) -> int:
-    """The top-level body (a child of the world) that carries ``body``: the arm's mount in the scene.
+    """The body the arm with first link ``body`` is mounted on: up from its parent through bodies without joints.
 
-    Twists are read in its frame, so a model whose own base is turned still moves "forward" along
-    the mount's x axis.
+    In a task scene that is the mount the robot is attached to, so twists read in its frame move
+    "forward" along the mount's x axis even when the model's own base is turned; on a mobile base
+    it is the moving base itself.
     """
-    parent = int(model.body_parentid[body])
-    while parent != 0:
-        body, parent = parent, int(model.body_parentid[parent])
-    return body if model.body_jntnum[body] == 0 else 0
+    mount = int(model.body_parentid[body])
+    while mount != 0 and model.body_jntnum[mount] == 0 and model.body_parentid[mount] != 0:
+        mount = int(model.body_parentid[mount])
+    return mount
 
 
 def subtree(model: mujoco.MjModel, root: int) -> set[int]:

@@ -364,6 +364,22 @@ def test_a_recorded_third_party_episode_replays_exactly(tmp_path, capsys):
     assert len(results) == 1 and results[0].divergence == 0.0
 
 
+def first_drawn_frame(screen, window, timeout: float = 60.0) -> np.ndarray:
+    """The first screenshot with the scene drawn: software GL on a busy machine may take seconds to fill a new window."""
+    import time
+
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            pixels = screen.shot(window)
+            not_blank(pixels)
+            return pixels
+        except (AssertionError, IndexError):  # a one-colour screenshot is stored as a grey PNG (2-D)
+            if time.monotonic() > end:
+                raise
+            time.sleep(0.5)
+
+
 def test_an_arm_without_a_gripper_moves_in_the_viewer(screen):
     """The bare UR5e in the real viewer under Xvfb: the expert drives it (grasping off) until the window is closed."""
     import subprocess
@@ -377,8 +393,7 @@ def test_an_arm_without_a_gripper_moves_in_the_viewer(screen):
     )
     try:
         window = screen.wait_for_window(proc)
-        time.sleep(3.0)
-        first = screen.shot(window)
+        first = first_drawn_frame(screen, window)
         time.sleep(1.0)
         second = screen.shot(window)
         screen.close(window[0], proc)
@@ -389,7 +404,6 @@ def test_an_arm_without_a_gripper_moves_in_the_viewer(screen):
             proc.communicate()
     assert proc.returncode == 0 and "Traceback" not in err, err
     assert "no gripper found on ur5e: grasping is off" in err
-    not_blank(first)
     changed = (np.abs(first[OVERLAY_ROWS:] - second[OVERLAY_ROWS:]).max(axis=2) > 30).mean()
     print(f"bare UR5e in the viewer: {changed:.2%} of the scene's pixels changed in 1 s")
     assert changed > 0.002

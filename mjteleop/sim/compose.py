@@ -19,7 +19,7 @@ import importlib
 import io
 import math
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import mujoco
@@ -190,9 +190,10 @@ def task_scene(task: str, options: RobotOptions = RobotOptions()) -> tuple[Scene
     if o.ee_site is not None or o.ee_body is not None or o.gripper_xml is not None:
         raise CompositionError("--ee-site, --ee-body and --gripper-xml go with --robot-xml")
     if o.robot == "panda":
+        panda = replace(PANDA, gripper_open=o.gripper_open)
         if o.robot_pos is None and o.robot_yaw == 0.0 and o.home_qpos is None:
-            return None, PANDA, []
-        return _placed_panda(scene_file, **placement), PANDA, []
+            return None, panda, []
+        return _placed_panda(scene_file, **placement), panda, []
     if o.robot == "menagerie-panda":
         scene, notes = compose(scene_file, menagerie_panda(menagerie_panda_path()), **placement)
         return scene, Robot("menagerie-panda", PREFIX + TCP_SITE, velocity_limits=PANDA.velocity_limits,

@@ -393,7 +393,9 @@ def test_an_arm_without_a_gripper_moves_in_the_viewer(screen):
     )
     try:
         window = screen.wait_for_window(proc)
-        first = first_drawn_frame(screen, window)
+        first_drawn_frame(screen, window)
+        time.sleep(1.0)
+        first = screen.shot(window)
         time.sleep(1.0)
         second = screen.shot(window)
         screen.close(window[0], proc)

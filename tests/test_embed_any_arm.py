@@ -409,3 +409,31 @@ def test_an_arm_without_a_gripper_moves_in_the_viewer(screen):
     changed = (np.abs(first[OVERLAY_ROWS:] - second[OVERLAY_ROWS:]).max(axis=2) > 30).mean()
     print(f"bare UR5e in the viewer: {changed:.2%} of the scene's pixels changed in 1 s")
     assert changed > 0.002
+
+
+def test_mujoco_warnings_come_once_on_one_line(capfd):
+    """An attach conflict MuJoCo prints from C and raises again in Python: one line. compose() aligns options: none."""
+    import warnings
+
+    from mjteleop.sim.compose import mujoco_warnings_once
+
+    robot, gripper = load_robot_spec(menagerie("ur5e")), load_robot_spec(hil_panda())
+    gripper.option.timestep = 0.01  # a gripper file with its own physics options
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with mujoco_warnings_once():
+            robot.site("attachment_site").attach_body(gripper.body("attachment"), "g_", "")
+            robot.compile()
+        raw = capfd.readouterr()
+        messages = [str(w.message) for w in caught]
+        print(messages)
+        assert len(messages) == 1 and "\n" not in messages[0]
+        assert "Attach conflict" in messages[0] and "timestep: parent has 0.002" in messages[0]
+        assert "WARNING" not in raw.out + raw.err  # MuJoCo's own C-side print is taken over
+
+        caught.clear()
+        gripper = load_robot_spec(hil_panda())
+        gripper.option.timestep = 0.01
+        compose(model_path("lift"), load_robot_spec(menagerie("ur5e")), "pinch", gripper=gripper)
+        raw = capfd.readouterr()
+        assert not caught and "WARNING" not in raw.out + raw.err

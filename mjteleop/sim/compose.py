@@ -18,6 +18,7 @@ import contextlib
 import importlib
 import io
 import math
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -122,6 +123,13 @@ def compose(
     The end effector is the robot's (or the attached gripper's) site ``ee_site``, or the frame of
     ``ee_body`` moved by ``ee_offset``. ``pos`` / ``yaw`` (deg) place the mount.
     """
+    with mujoco_warnings_once():
+        return _compose(scene_file, robot, ee_site, ee_body, ee_offset, gripper, pos, yaw, home_qpos)
+
+
+def _compose(scene_file: str | Path, robot: mujoco.MjSpec, ee_site: str | None, ee_body: str | None,
+             ee_offset: Sequence[float] | None, gripper: mujoco.MjSpec | None, pos: Sequence[float] | None, yaw: float,
+             home_qpos: Sequence[float] | None) -> tuple[Scene, list[str]]:
     scene = mujoco.MjSpec.from_file(str(scene_file))
     _remove_bundled_panda(scene)
     robot.option = scene.option  # the scene's physics options rule; aligned, attaching reports no conflict
@@ -129,6 +137,7 @@ def compose(
     if not robot.actuators:
         raise CompositionError("the robot file has no actuators: mjteleop drives an arm through its actuators")
     if gripper is not None:
+        gripper.option = robot.option  # likewise: no attach conflict to report
         notes.append(_attach_gripper(robot, gripper))
     standalone = _compile(robot)
     body, site = _end_effector(robot, standalone, ee_site, ee_body, ee_offset)
@@ -446,6 +455,25 @@ def _mount_rotation(model: mujoco.MjModel) -> np.ndarray:
 
 def _qpos_width(joint_type: int) -> int:
     return {int(mujoco.mjtJoint.mjJNT_FREE): 7, int(mujoco.mjtJoint.mjJNT_BALL): 4}.get(joint_type, 1)
+
+
+@contextlib.contextmanager
+def mujoco_warnings_once() -> Iterator[None]:
+    """MuJoCo's warnings (printed by its C side and raised again in Python, two lines each) as one line, once each."""
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    messages += [str(w.message) for w in caught]
+    lines = list(dict.fromkeys(" ".join(m.split()) for m in messages))
+    for line in lines:
+        if not any(other != line and other.startswith(line) for other in lines):  # the C side's is the first line
+            warnings.warn(line, stacklevel=3)
 
 
 @contextlib.contextmanager

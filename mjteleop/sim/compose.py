@@ -4,12 +4,12 @@ The robot's root body is attached at the scene's mount ``robot0_base`` with the 
 ``robot0_``, like the bundled Panda: its own offset in its file is dropped (the root's origin sits
 on the mount, its rotation is kept) and ``--robot-pos`` / ``--robot-yaw`` move and turn the mount.
 A gripper from another file (``--gripper-xml``) is attached at the robot's flange first, with the
-prefix ``gripper0_``, the way robosuite composes robots and grippers. Every composed robot gets a TCP site ``robot0_tcp`` and a
-wrist camera ``robot0_eye_in_hand``, and the scene a ``home`` keyframe from the robot's own,
-so the environment, tasks and recorder see the same names whatever the robot. Without a
-keyframe (and no ``home_qpos``) the home is found by IK: the end effector pointing down above
-the table centre, in the best-conditioned posture. Asset file paths
-are made absolute before attaching, so a recorded ``model_file`` still finds its meshes.
+prefix ``gripper0_``, the way robosuite composes robots and grippers. Every composed robot gets
+a TCP site ``robot0_tcp`` and a wrist camera ``robot0_eye_in_hand``, and the scene a ``home``
+keyframe (the robot's own, the given joints, or one found by IK: the end effector pointing down
+above the table centre in the best-conditioned posture), so the environment, tasks and recorder
+see the same names whatever the robot. Asset file paths are made absolute before attaching, so a
+recorded ``model_file`` still finds its meshes.
 """
 
 from __future__ import annotations
@@ -140,7 +140,7 @@ def _compose(scene_file: str | Path, robot: mujoco.MjSpec, ee_site: str | None, 
         gripper.option = robot.option  # likewise: no attach conflict to report
         notes.append(_attach_gripper(robot, gripper))
     standalone = _compile(robot)
-    body, site = _end_effector(robot, standalone, ee_site, ee_body, ee_offset)
+    body, site = _end_effector(robot, standalone, ee_site, ee_body)
     _require_actuated_chain(standalone, int(standalone.site_bodyid[site]) if site >= 0 else standalone.body(body.name).id,
                             ee_site or ee_body)
     if site >= 0:
@@ -282,8 +282,8 @@ def _sites(model: mujoco.MjModel) -> str:
     return ", ".join(names) if names else "none"
 
 
-def _end_effector(robot: mujoco.MjSpec, model: mujoco.MjModel, ee_site: str | None, ee_body: str | None,
-                  ee_offset: Sequence[float] | None) -> tuple[mujoco.MjsBody, int]:
+def _end_effector(robot: mujoco.MjSpec, model: mujoco.MjModel, ee_site: str | None,
+                  ee_body: str | None) -> tuple[mujoco.MjsBody, int]:
     """The body carrying the end effector and the site id (-1 for a body frame), by the user's names."""
     if ee_body is not None:
         for name in (ee_body, GRIPPER_PREFIX + ee_body):

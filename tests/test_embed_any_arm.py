@@ -21,6 +21,7 @@ from mjteleop.controller import TeleopController
 from mjteleop.env import TABLE_WORKSPACE, TeleopEnv
 from mjteleop.ik.solver import IKSettings
 from mjteleop.sim.compose import CompositionError, RobotOptions, compose, load_robot_spec, task_scene
+from mjteleop.sim.arm import ArmSpecError
 from mjteleop.sim.assets import model_path
 from mjteleop.sim.robot import Robot
 from side_env import GENESIS_WORLD, GYM_HIL
@@ -437,3 +438,9 @@ def test_mujoco_warnings_come_once_on_one_line(capfd):
         compose(model_path("lift"), load_robot_spec(menagerie("ur5e")), "pinch", gripper=gripper)
         raw = capfd.readouterr()
         assert not caught and "WARNING" not in raw.out + raw.err
+
+
+def test_the_api_names_the_users_site_and_lists_the_sites():
+    model = mujoco.MjModel.from_xml_string(MIRRORED)
+    with pytest.raises(ArmSpecError, match=r"no site named 'right_center' in the model; its sites: tcp$"):
+        TeleopController(model, "right_center")

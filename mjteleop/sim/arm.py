@@ -23,7 +23,10 @@ def name2id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     idx = mujoco.mj_name2id(model, kind, name)
     if idx < 0:
         label = kind.name.removeprefix("mjOBJ_").lower()
-        raise ArmSpecError(f"no {label} named {name!r} in the model")
+        count = {"site": model.nsite, "body": model.nbody, "joint": model.njnt, "actuator": model.nu}.get(label, 0)
+        names = [n for i in range(count) if (n := mujoco.mj_id2name(model, kind, i))]
+        listed = f"; its {label}s: {', '.join(names[:40])}{' ...' if len(names) > 40 else ''}" if names else ""
+        raise ArmSpecError(f"no {label} named {name!r} in the model{listed}")
     return idx
 
 

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from mjteleop.errors import MjteleopError
-from mjteleop.ik.home import find_home
+from mjteleop.sim.home import find_home
 from mjteleop.sim.arm import Arm, chain_joints, joint_actuators
 from mjteleop.sim.assets import model_path
 from mjteleop.sim.robot import PANDA, Robot

@@ -444,3 +444,14 @@ def test_the_api_names_the_users_site_and_lists_the_sites():
     model = mujoco.MjModel.from_xml_string(MIRRORED)
     with pytest.raises(ArmSpecError, match=r"no site named 'right_center' in the model; its sites: tcp$"):
         TeleopController(model, "right_center")
+
+
+def test_home_qpos_is_the_posture_the_api_leans_toward():
+    model = mujoco.MjModel.from_xml_string(MIRRORED)
+    controller = TeleopController(model, "tcp", gripper=["left", "right"], home_qpos=[0.3])
+    assert "home posture: home_qpos" in controller.summary()
+    data = mujoco.MjData(model)
+    controller.reset(data)
+    np.testing.assert_allclose(controller.ik.solver.posture_task.target_q[controller.arm.qpos_adr], [0.3])
+    with pytest.raises(ArmSpecError, match="home_qpos has 2 values; the arm has 1 joints"):
+        TeleopController(model, "tcp", gripper=["left", "right"], home_qpos=[0.3, 0.1])

@@ -118,7 +118,7 @@ def test_gym_franka_summary_says_what_was_found():
     assert "arm joints (7): robot:panda0_joint1" in text
     assert "position servos" in text and "gravity feed-forward" in text
     # one position actuator per finger: both found, driven together, 0.04 = open
-    found = r"\(found: fingers \d+ mm farther apart at this end after 0.25 s\)"
+    found = r"\(found: fingers \d+ mm farther apart at this end after 0.1 s\)"
     assert re.search(rf"r_gripper_finger_joint 0.04 open .. 0 closed {found}; ", text)
     assert re.search(rf"l_gripper_finger_joint 0.04 open .. 0 closed {found} \(driven together\)", text)
     assert "reduced model with only the arm joints (7 dof)" in text

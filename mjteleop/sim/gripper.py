@@ -11,7 +11,7 @@ import numpy as np
 from mjteleop.errors import MjteleopError
 from mjteleop.sim.arm import Arm, actuator_joints, subtree
 
-SETTLE_TIME = 0.25  # s of simulation at each ctrl limit before the fingers are measured (only the direction counts)
+SETTLE_TIME = 0.1  # s of simulation at each ctrl limit before the fingers are measured (only the direction counts)
 MIN_STROKE = 1e-3  # m of finger separation change below which the direction counts as unknown
 OPEN_ENDS = ("low", "high")
 

@@ -58,18 +58,6 @@ def _require_actuators(model: mujoco.MjModel, arm: Arm) -> None:
         raise ActuationError(f"joints without an actuator: {', '.join(missing)}")
 
 
-def gripper_ends(model: mujoco.MjModel, actuators: Sequence[int] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The (open, closed) ctrl of each gripper actuator: open is the end of its ctrl range farther from 0.
-
-    So [0, 0.04] opens at 0.04, robosuite's second Panda finger [-0.04, 0] at -0.04 and
-    Menagerie's [0, 255] at 255; a range symmetric about 0 opens at its top.
-    """
-    ids = np.asarray(actuators, dtype=int)
-    low, high = model.actuator_ctrlrange[ids, 0], model.actuator_ctrlrange[ids, 1]
-    opens_low = np.abs(low) > np.abs(high)
-    return np.where(opens_low, low, high), np.where(opens_low, high, low)
-
-
 @dataclass(frozen=True)
 class PDGains:
     """Joint-space PD stiffness as a natural frequency and damping ratio, scaled by each joint's inertia."""
@@ -84,8 +72,8 @@ class JointDriver(abc.ABC):
     ``begin(targets)`` starts a ramp from the previous targets to the new ones; each
     ``advance()`` writes the controls for the next point of it (the last point once it is
     over) and is meant to run right before one ``mj_step``; ``step`` does both for a whole
-    control step. The gripper command (-1 open, +1 closed) maps onto each gripper actuator's
-    ctrl range, open at the top.
+    control step. The gripper command (-1 open, +1 closed) maps linearly onto each gripper
+    actuator's (open, closed) ctrl values (by default the top of its ctrl range opens).
     """
 
     state_dependent = False  # whether advance() reads forces that mj_step1 must have computed
@@ -97,6 +85,7 @@ class JointDriver(abc.ABC):
         arm: Arm,
         substeps: int,
         gripper_actuators: Sequence[int] | None = None,
+        gripper_ctrl: Sequence[tuple[float, float]] | None = None,
     ) -> None:
         _require_actuators(model, arm)
         self.model = model
@@ -116,7 +105,10 @@ class JointDriver(abc.ABC):
         if gripper_actuators is None:
             gripper_actuators = [arm.gripper_actuator_id] if arm.gripper_actuator_id >= 0 else []
         self.gripper_ids = np.array(gripper_actuators, dtype=int)
-        self._gripper_open, self._gripper_closed = gripper_ends(model, self.gripper_ids)
+        if gripper_ctrl is None:
+            gripper_ctrl = [(model.actuator_ctrlrange[g, 1], model.actuator_ctrlrange[g, 0]) for g in self.gripper_ids]
+        ends = np.array(gripper_ctrl, dtype=float).reshape(-1, 2)
+        self._gripper_open, self._gripper_closed = ends[:, 0].copy(), ends[:, 1].copy()
         self._fresh_forces = self.state_dependent and model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
@@ -129,7 +121,7 @@ class JointDriver(abc.ABC):
         self.set_gripper(gripper)
 
     def set_gripper(self, command: float) -> None:
-        """-1 opens fully, +1 closes fully (see :func:`gripper_ends`)."""
+        """-1 opens fully, +1 closes fully."""
         if self.gripper_ids.size == 0:
             return
         opened, closed = self._gripper_open, self._gripper_closed
@@ -222,10 +214,11 @@ class PositionServoDriver(JointDriver):
         substeps: int,
         gravity_compensation: bool = False,
         gripper_actuators: Sequence[int] | None = None,
+        gripper_ctrl: Sequence[tuple[float, float]] | None = None,
     ) -> None:
         self.gravity_compensation = gravity_compensation and not compensates_gravity(model, arm)
         self.state_dependent = self.gravity_compensation
-        super().__init__(model, data, arm, substeps, gripper_actuators)
+        super().__init__(model, data, arm, substeps, gripper_actuators, gripper_ctrl)
         self._compliance = 1.0 / model.actuator_gainprm[arm.actuator_ids, 0]
         self._offset = np.zeros(arm.dof)
         self._command = np.zeros(arm.dof)
@@ -257,10 +250,11 @@ class PositionServoDriver(JointDriver):
 class TorqueDriver(JointDriver):
     """Joint-space PD with gravity compensation on torque motors, recomputed every substep.
 
-    tau = kp (q* - q) + kd (qd* - qd) + qfrc_bias - qfrc_gravcomp, where q* ramps across the
-    control step and qd* is the ramp's velocity. ``kp`` and ``kd`` follow :class:`PDGains`
-    from the diagonal of the joint-space inertia at reset, so every joint gets the same
-    bandwidth whatever its size.
+    tau = M (kp (q* - q) + kd (qd* - qd)) + qfrc_bias - qfrc_gravcomp, where q* ramps across the
+    control step, qd* is the ramp's velocity and M is the arm's block of the joint-space inertia,
+    refreshed every control step. ``kp`` and ``kd`` follow :class:`PDGains`, so every joint motion,
+    coupled ones included, gets the same bandwidth: diagonal gains alone let a light coupled mode
+    (two aligned joints turning against each other) ring at its own, much higher frequency.
     """
 
     state_dependent = True
@@ -273,18 +267,23 @@ class TorqueDriver(JointDriver):
         substeps: int,
         gains: PDGains = PDGains(),
         gripper_actuators: Sequence[int] | None = None,
+        gripper_ctrl: Sequence[tuple[float, float]] | None = None,
     ) -> None:
-        super().__init__(model, data, arm, substeps, gripper_actuators)
+        super().__init__(model, data, arm, substeps, gripper_actuators, gripper_ctrl)
         self.gains = gains
         ids = arm.actuator_ids
         self._ctrl_per_torque = 1.0 / (model.actuator_gainprm[ids, 0] * model.actuator_gear[ids, 0])
-        self.kp = np.zeros(arm.dof)
-        self.kd = np.zeros(arm.dof)
+        omega = 2.0 * np.pi * gains.frequency
+        self.kp = omega * omega
+        self.kd = 2.0 * gains.damping_ratio * omega
+        self.inertia = np.zeros((arm.dof, arm.dof))
         self._q = np.zeros(arm.dof)
         self._qd = np.zeros(arm.dof)
+        self._acc = np.zeros(arm.dof)
         self._tau = np.zeros(arm.dof)
         self._tmp = np.zeros(arm.dof)
-        self._inertia = np.zeros((model.nv, model.nv))
+        self._full = np.zeros((model.nv, model.nv))
+        self._block = np.ix_(arm.dof_adr, arm.dof_adr)
         # Views into data where the arm's entries are contiguous (the usual case): no copies per substep.
         self._qpos = _view(data.qpos, arm.qpos_adr)
         self._qvel = _view(data.qvel, arm.dof_adr)
@@ -293,25 +292,29 @@ class TorqueDriver(JointDriver):
         self._unit_gain = bool(np.all(self._ctrl_per_torque == 1.0))
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
-        """Set the gains from the current joint-space inertia, then hold ``targets``."""
-        mujoco.mj_fullM(self.model, self.data, self._inertia)
-        dofs = self.arm.dof_adr
-        inertia = self._inertia[dofs, dofs]
-        omega = 2.0 * np.pi * self.gains.frequency
-        self.kp[:] = inertia * omega * omega
-        self.kd[:] = inertia * 2.0 * self.gains.damping_ratio * omega
+        """Take the current joint-space inertia, then hold ``targets``."""
+        self._refresh_inertia()
         super().reset(targets, gripper)
+
+    def begin(self, targets: np.ndarray) -> None:
+        self._refresh_inertia()
+        super().begin(targets)
+
+    def _refresh_inertia(self) -> None:
+        mujoco.mj_fullM(self.model, self.data, self._full)
+        self.inertia[:] = self._full[self._block]
 
     def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
         data, arm = self.data, self.arm
         q = self._qpos if self._qpos is not None else np.take(data.qpos, arm.qpos_adr, out=self._q)
         qd = self._qvel if self._qvel is not None else np.take(data.qvel, arm.dof_adr, out=self._qd)
-        tau, tmp = self._tau, self._tmp
-        np.subtract(targets, q, out=tau)
-        tau *= self.kp
+        acc, tmp, tau = self._acc, self._tmp, self._tau
+        np.subtract(targets, q, out=acc)
+        acc *= self.kp
         np.subtract(velocity, qd, out=tmp)
         tmp *= self.kd
-        tau += tmp
+        acc += tmp
+        np.matmul(self.inertia, acc, out=tau)  # the arm's full inertia block: coupled joints cannot ring
         tau += self._bias if self._bias is not None else data.qfrc_bias[arm.dof_adr]
         if self._gravcomp is not None:  # zero unless some body has gravcomp
             tau -= self._gravcomp
@@ -335,11 +338,12 @@ def make_driver(
     gravity_compensation: bool = False,
     gains: PDGains = PDGains(),
     gripper_actuators: Sequence[int] | None = None,
+    gripper_ctrl: Sequence[tuple[float, float]] | None = None,
 ) -> JointDriver:
-    """The driver for the arm's actuators (see :func:`driver_type`)."""
+    """The driver for the arm's actuators (see :func:`driver_type`); ``gripper_ctrl`` is (open, closed) per gripper."""
     if driver_type(model, arm) is TorqueDriver:
-        return TorqueDriver(model, data, arm, substeps, gains, gripper_actuators)
-    return PositionServoDriver(model, data, arm, substeps, gravity_compensation, gripper_actuators)
+        return TorqueDriver(model, data, arm, substeps, gains, gripper_actuators, gripper_ctrl)
+    return PositionServoDriver(model, data, arm, substeps, gravity_compensation, gripper_actuators, gripper_ctrl)
 
 
 def driver_type(model: mujoco.MjModel, arm: Arm) -> type[JointDriver]:

@@ -23,8 +23,29 @@ def name2id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     idx = mujoco.mj_name2id(model, kind, name)
     if idx < 0:
         label = kind.name.removeprefix("mjOBJ_").lower()
-        raise ArmSpecError(f"no {label} named {name!r} in the model")
+        count = {"site": model.nsite, "body": model.nbody, "joint": model.njnt, "actuator": model.nu}.get(label, 0)
+        names = [n for i in range(count) if (n := mujoco.mj_id2name(model, kind, i))]
+        listed = f"; its {label}s: {', '.join(names[:40])}{' ...' if len(names) > 40 else ''}" if names else ""
+        raise ArmSpecError(f"no {label} named {name!r} in the model{listed}")
     return idx
+
+
+def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, element: str | int) -> int:
+    """An element's id from its name or its id (unnamed elements have only an id)."""
+    return int(element) if isinstance(element, (int, np.integer)) else name2id(model, kind, element)
+
+
+def mount_body(model: mujoco.MjModel, body: int) -> int:
+    """The body the arm with first link ``body`` is mounted on: up from its parent through bodies without joints.
+
+    In a task scene that is the mount the robot is attached to, so twists read in its frame move
+    "forward" along the mount's x axis even when the model's own base is turned; on a mobile base
+    it is the moving base itself.
+    """
+    mount = int(model.body_parentid[body])
+    while mount != 0 and model.body_jntnum[mount] == 0 and model.body_parentid[mount] != 0:
+        mount = int(model.body_parentid[mount])
+    return mount
 
 
 def subtree(model: mujoco.MjModel, root: int) -> set[int]:
@@ -86,7 +107,8 @@ class Arm:
     """Resolved indices of one arm, so the control loop never looks anything up by name.
 
     ``actuator_ids[i]`` drives ``joint_ids[i]``; -1 marks a joint without an actuator.
-    ``gripper_actuator_id`` is -1 when the arm has no gripper. The end effector is the site
+    ``gripper_actuator_id`` is -1 when the arm has no gripper. ``base_body_id`` is the mount
+    (:func:`mount_body`), whose frame twists are read in. The end effector is the site
     ``tcp_site_id``, or, when that is -1, the frame of the body ``tcp_body_id``.
     """
 
@@ -107,8 +129,8 @@ class Arm:
         cls,
         model: mujoco.MjModel,
         tcp_site: str | None,
-        joints: Sequence[str] | None = None,
-        gripper_actuator: str | None = None,
+        joints: Sequence[str | int] | None = None,
+        gripper_actuator: str | int | None = None,
         velocity_limits: Sequence[float] | None = None,
         home_key: str | None = "home",
         tcp_body: str | None = None,
@@ -131,13 +153,13 @@ class Arm:
         if joints is None:
             joint_ids = chain_joints(model, frame_body)
         else:
-            joint_ids = np.array([name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
+            joint_ids = np.array([_id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
         if joint_ids.size == 0:
             raise ArmSpecError(f"no hinge or slide joints between {label} and the world")
 
         actuator_ids = joint_actuators(model, joint_ids)
         if gripper_actuator is not None:
-            gripper = name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, gripper_actuator)
+            gripper = _id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, gripper_actuator)
         else:
             candidates = gripper_candidates(model, joint_ids, actuator_ids)
             if len(candidates) > 1:
@@ -161,7 +183,7 @@ class Arm:
         joint_range[unlimited] = (-np.inf, np.inf)
         return cls(
             tcp_site_id=site,
-            base_body_id=int(model.body_parentid[model.jnt_bodyid[joint_ids[0]]]),
+            base_body_id=mount_body(model, int(model.jnt_bodyid[joint_ids[0]])),
             joint_ids=joint_ids,
             qpos_adr=qpos_adr,
             dof_adr=model.jnt_dofadr[joint_ids],

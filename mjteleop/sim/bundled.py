@@ -28,13 +28,18 @@ def attach_gripper(scene: mujoco.MjSpec, gripper: mujoco.MjSpec, prefix: str = G
     flange.add_frame().attach_body(gripper.worldbody.first_body(), prefix, "")
 
 
-def bundled_scene(name: str) -> Scene:
-    """A bundled task scene (``"lift"``, ``"stack"``) with the Panda gripper, ready to simulate and record."""
+def bundled_spec(name: str) -> mujoco.MjSpec:
+    """A bundled task scene (``"lift"``, ``"stack"``) with the Panda gripper, robosuite's names and the home key."""
     spec = _load(name)
     attach_gripper(spec, _load(GRIPPER))
     add_robosuite_names(spec)
     _join_home_keys(spec, (ARM_PREFIX, GRIPPER_PREFIX))
-    return Scene.from_spec(spec)
+    return spec
+
+
+def bundled_scene(name: str) -> Scene:
+    """:func:`bundled_spec`, compiled: ready to simulate and record."""
+    return Scene.from_spec(bundled_spec(name))
 
 
 def panda_spec() -> mujoco.MjSpec:

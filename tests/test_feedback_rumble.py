@@ -159,7 +159,7 @@ def test_joint_limit_and_leash_end_fire_once_when_the_wrist_turns_into_its_stop(
     sensor = FeedbackSensor(env)
     sensor.begin()
     events: dict[str, list[int]] = {"grasp": [], "leash": [], "joint_limit": [], "success": []}
-    low, high = env.arm.joint_range[-1]
+    low, high = env.arm.joint_range.T
     first_near = None
     for step in range(80):  # yaw at full rate: joint 7 runs into its limit and stays there
         env.step(np.r_[0, 0, 0, 0, 0, 1.0, -1])
@@ -167,9 +167,9 @@ def test_joint_limit_and_leash_end_fire_once_when_the_wrist_turns_into_its_stop(
         for name in events:
             if getattr(feedback, name):
                 events[name].append(step)
-        q7 = env.obs["robot0_joint_pos"][-1]
-        if first_near is None and min(q7 - low, high - q7) < JOINT_MARGIN:
+        q = env.obs["robot0_joint_pos"]
+        if first_near is None and np.min(np.minimum(q - low, high - q)) < JOINT_MARGIN:
             first_near = step
-    assert events["joint_limit"] == [first_near]  # once, on the step the joint came within 0.05 rad
+    assert first_near is not None and events["joint_limit"] == [first_near]  # once, when a joint came within 0.05 rad
     assert len(events["leash"]) == 1  # the target ran ahead of an arm that could not follow: one pulse
     assert events["grasp"] == events["success"] == []

@@ -76,7 +76,7 @@ class ClumsyOperator(Device):
 
 
 def _torque_env(task: str) -> TeleopEnv:
-    scene = compose(model_path(task), load_robot_spec(TORQUE_ARM), "tcp")
+    scene, _ = compose(model_path(task), load_robot_spec(TORQUE_ARM), "tcp")
     return TeleopEnv(task, robot=Robot("torque_arm", "robot0_tcp"), scene=scene)
 
 
@@ -352,7 +352,7 @@ def test_rewinding_from_the_review_takes_the_episode_up_again(tmp_path, capsys):
 def test_restore_continues_bit_exactly_even_with_rk4_whose_driver_reads_last_steps_forces():
     import mujoco
 
-    scene = compose(model_path("lift"), load_robot_spec(TORQUE_ARM), "tcp")
+    scene, _ = compose(model_path("lift"), load_robot_spec(TORQUE_ARM), "tcp")
     scene.model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4  # the torque PD reads qfrc_bias left by the last step
     env = TeleopEnv("lift", robot=Robot("torque_arm", "robot0_tcp"), scene=scene)
     env.reset(1)

@@ -17,7 +17,7 @@ from mjteleop.display.offscreen import DEFAULT_CAMERA, HEIGHT, WIDTH
 from mjteleop.env import ACTION_DIM, CONTROL_HZ, TeleopEnv
 from mjteleop.errors import MjteleopError
 from mjteleop.session import STEPS_AFTER_SUCCESS, LoopStatus
-from mjteleop.sim.compose import task_scene
+from mjteleop.sim.compose import RobotOptions, task_scene
 
 RENDER_MODES = ("human", "rgb_array")
 
@@ -59,10 +59,13 @@ class TeleopGymEnv(gymnasium.Env):
         robot_xml: str | Path | None = None,
         ee_site: str | None = None,
         render_camera: str | None = None,
+        **robot_options: Any,
     ) -> None:
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise GymEnvError(f"unknown render_mode {render_mode!r}; choose one of: {', '.join(RENDER_MODES)}")
-        scene, robot_spec = task_scene(task, robot, robot_xml, ee_site)
+        options = RobotOptions(robot=robot, robot_xml=None if robot_xml is None else str(robot_xml), ee_site=ee_site,
+                               **robot_options)  # ee_body, gripper_xml, robot_pos, ... as the CLI's flags
+        scene, robot_spec, _ = task_scene(task, options)
         self.teleop = TeleopEnv(task, robot=robot_spec, scene=scene)
         self.render_mode = render_mode
         self.render_camera = render_camera

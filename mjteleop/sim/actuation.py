@@ -301,7 +301,13 @@ class TorqueDriver(JointDriver):
         super().begin(targets)
 
     def _refresh_inertia(self) -> None:
-        mujoco.mj_fullM(self.model, self.data, self._full)
+        """The arm's inertia block at the current joint positions, computed here from them alone (not
+        left over from the last substep), so a restored state gives the same gains: rewind is exact."""
+        model, data = self.model, self.data
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_crb(model, data)
+        mujoco.mj_fullM(model, data, self._full)
         self.inertia[:] = self._full[self._block]
 
     def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:

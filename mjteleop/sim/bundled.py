@@ -17,6 +17,7 @@ from mjteleop.sim.scene import Scene, SceneError
 
 FLANGE = ARM_PREFIX + "right_hand"  # where a gripper is attached
 GRIPPER = "panda_gripper"
+BUNDLED_FINGER = GRIPPER_PREFIX + "gripper_finger_joint1"  # one of the bundled gripper's two finger servos
 HOME = "home"
 
 

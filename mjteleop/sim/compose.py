@@ -30,7 +30,7 @@ from mjteleop.errors import MjteleopError
 from mjteleop.sim.home import find_home
 from mjteleop.sim.arm import Arm, chain_joints, joint_actuators
 from mjteleop.sim.assets import model_path
-from mjteleop.sim.bundled import bundled_spec
+from mjteleop.sim.bundled import BUNDLED_FINGER, bundled_spec
 from mjteleop.sim.robot import PANDA, Robot
 from mjteleop.sim.scene import Scene
 from mjteleop.tasks import TASKS
@@ -219,7 +219,8 @@ def _placed_panda(name: str, pos: Sequence[float] | None, yaw: float, home_qpos:
     _place_mount(scene.body(MOUNT), pos, yaw)
     if home_qpos is not None:
         model = scene.compile()
-        arm = Arm.find(model, PANDA.tcp_site, home_key=None)
+        # the gripper is the bundled one (two finger servos): only the arm's joints matter here
+        arm = Arm.find(model, PANDA.tcp_site, gripper_actuator=BUNDLED_FINGER, home_key=None)
         key = scene.key("home")
         qpos = np.array(key.qpos)
         qpos[arm.qpos_adr] = _checked_home(home_qpos, arm)

@@ -151,7 +151,9 @@ def test_a_pad_without_rumble_motors_feels_nothing_and_says_nothing(capsys):
     assert capsys.readouterr() == ("", "")
 
 
-def test_joint_limit_and_leash_end_fire_once_when_the_wrist_turns_into_its_stop():
+def _pulses(action: list[float], steps: int = 80) -> tuple[dict[str, list[int]], int | None]:
+    """Steps at which each feedback event fired while ``action`` is held, and the first step a joint
+    came within the margin of its limit."""
     from mjteleop.feedback import JOINT_MARGIN, FeedbackSensor
 
     env = TeleopEnv("lift")
@@ -161,8 +163,8 @@ def test_joint_limit_and_leash_end_fire_once_when_the_wrist_turns_into_its_stop(
     events: dict[str, list[int]] = {"grasp": [], "leash": [], "joint_limit": [], "success": []}
     low, high = env.arm.joint_range.T
     first_near = None
-    for step in range(80):  # yaw at full rate: joint 7 runs into its limit and stays there
-        env.step(np.r_[0, 0, 0, 0, 0, 1.0, -1])
+    for step in range(steps):
+        env.step(np.array(action, dtype=float))
         feedback = sensor.sense(False)
         for name in events:
             if getattr(feedback, name):
@@ -170,6 +172,16 @@ def test_joint_limit_and_leash_end_fire_once_when_the_wrist_turns_into_its_stop(
         q = env.obs["robot0_joint_pos"]
         if first_near is None and np.min(np.minimum(q - low, high - q)) < JOINT_MARGIN:
             first_near = step
+    return events, first_near
+
+
+def test_joint_limit_fires_once_when_the_wrist_turns_into_its_stops():
+    events, first_near = _pulses([0, 0, 0, 0, 0, 1.0, -1])  # yaw at full rate: joints run into their limits and stay
     assert first_near is not None and events["joint_limit"] == [first_near]  # once, when a joint came within 0.05 rad
+    assert events["grasp"] == events["success"] == []
+
+
+def test_leash_end_fires_once_when_the_target_runs_past_the_arms_reach():
+    events, _ = _pulses([1.0, 0, 0, 0, 0, 0, -1])  # forward at full rate: the box lets the target go beyond reach
     assert len(events["leash"]) == 1  # the target ran ahead of an arm that could not follow: one pulse
     assert events["grasp"] == events["success"] == []

@@ -200,7 +200,7 @@ def _replay_command(args: argparse.Namespace) -> int:
     prepare_gl("offscreen" if args.video else mode)  # before MuJoCo is imported
     from mjteleop.data.replay import Replayer
 
-    replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera)
+    replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera, assets=args.assets)
     try:
         results = replayer.run(args.demo)
     finally:
@@ -239,6 +239,9 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
                    help="viewer window, offscreen renderer, or nothing (default: native; offscreen with --video)")
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="write the replay to this video")
     p.add_argument("--camera", default=None, metavar="NAME", help="camera of the offscreen video (default: frontview)")
+    p.add_argument("--assets", default=None, metavar="DIR",
+                   help="where the meshes and textures of a file recorded elsewhere are, e.g. robosuite/models/assets "
+                        "(default: an installed robosuite's)")
     p = commands.add_parser("info", help="table of the demonstrations in a file")
     p.set_defaults(func=_info_command)
     p.add_argument("file", metavar="FILE.hdf5")

@@ -165,3 +165,25 @@ def _sha256(path: Path) -> str:
 # -- the pinned clients and files the tests use -------------------------------------------------
 GYM_HIL = PinnedFile("gym-hil", "0.1.14", "9a2799d47a4561e0b0bb8d37fb3d84934657240be328d13991ea06758726533d")
 GENESIS_WORLD = PinnedFile("genesis-world", "1.4.5", "7ce8fcc8b0af9a87907e550b5f373b27af3f6ca622e843ce12dc51e8a93a03fd")
+
+# robosuite 1.5.2 (needs mujoco 3.x) with robomimic 0.3.0 on a CPU torch. robomimic's module-level
+# imports of mujoco_py (robosuite < 1.4), egl_probe (GPU selection) and torchvision (image encoders,
+# never built for low-dim policies) are stubbed: nothing here calls them.
+ROBOSUITE = SideEnv(
+    "robosuite",
+    (
+        ("torch==2.13.0",),
+        ("robosuite==1.5.2", "mujoco==3.9.0", "numpy==1.26.4"),
+        ("--no-deps", "robomimic==0.3.0"),
+        ("h5py==3.16.0", "psutil==7.2.2", "tqdm==4.70.1", "termcolor==3.4.0", "tensorboard==2.22.0",
+         "tensorboardX==2.6.5", "imageio==2.38.2", "imageio-ffmpeg==0.8.2", "matplotlib==3.11.2"),
+    ),
+    {
+        "mujoco_py": "class _Builder:\n    MujocoException = Exception\n\n\nbuilder = _Builder()\n",
+        "egl_probe": "def get_available_devices():\n    return []\n",
+        "torchvision": "",
+        "torchvision.models": "",
+        "torchvision.transforms": "def Lambda(fn):\n    return fn\n\n\ndef Compose(fns):\n    return fns\n",
+        "torchvision.transforms.functional": "",
+    },
+)

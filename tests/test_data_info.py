@@ -44,5 +44,5 @@ def test_info_on_a_robosuite_style_file_shows_what_is_missing(tmp_path, capsys):
         demo.create_dataset("actions", data=[[0.0] * 7] * 4)
     assert main(["info", str(path)]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
-    assert lines[0].startswith(f"{path}: 1 demos (0 successful), 4 steps, task Lift")
+    assert lines[0].startswith(f"{path}: 1 demos (success not recorded), 4 steps, task Lift")
     assert lines[2].split() == ["demo_1", "4", "-", "-", "Lift", "-", "-", "-", "-"]

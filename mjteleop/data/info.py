@@ -43,11 +43,14 @@ def info_table(path: str | Path) -> str:
                 attr_text(attrs.get("mjteleop_version", "-")),
             ))
         total = sum(int(row[1]) for row in rows)
-        successes = sum(row[2] == "yes" for row in rows)
+        recorded = [row for row in rows if row[2] != "-"]
+        successes = f"{sum(row[2] == 'yes' for row in recorded)} successful" if recorded else "success not recorded"
+        if recorded and len(recorded) < len(rows):
+            successes += f" of {len(recorded)} with a success flag"
         created = f"{attr_text(data.attrs.get('date', '?'))} {attr_text(data.attrs.get('time', ''))}".strip()
         version = attr_text(data.attrs.get("repository_version", "?"))
         summary = (
-            f"{path}: {len(rows)} demos ({successes} successful), {total} steps, task {task}, "
+            f"{path}: {len(rows)} demos ({successes}), {total} steps, task {task}, "
             f"created {created} by version {version}"
         )
     widths = [max([len(column), *(len(row[i]) for row in rows)]) for i, column in enumerate(COLUMNS)]

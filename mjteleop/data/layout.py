@@ -23,6 +23,7 @@ import importlib.metadata
 import json
 import os
 import re
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,7 @@ import h5py
 import mujoco
 import numpy as np
 
+from mjteleop.data.foreign_assets import relocate_assets
 from mjteleop.errors import MjteleopError
 from mjteleop.sim.scene import Scene, SceneError
 
@@ -175,9 +177,10 @@ class Demo:
     scene: Scene  # the compiled model_file
 
 
-def read_demo(f: h5py.File, name: str) -> Demo:
+def read_demo(f: h5py.File, name: str, assets: Path | None = None) -> Demo:
     """Load one demonstration after checking its structure, that its model_file compiles and that
-    the model fits its states."""
+    the model fits its states; asset paths that do not exist here are looked up under ``assets``
+    (None: an installed robosuite's), see :mod:`mjteleop.data.foreign_assets`."""
     path = f.filename
     data = f.get(DATA)
     if not isinstance(data, h5py.Group):
@@ -190,7 +193,9 @@ def read_demo(f: h5py.File, name: str) -> Demo:
     group = data[name]
     where = f"{path}: {DATA}/{name}"
     try:
-        scene = Scene.from_xml(attr_text(group.attrs["model_file"]))
+        scene = Scene.from_xml(relocate_assets(attr_text(group.attrs["model_file"]), assets, where))
+    except ET.ParseError as exc:
+        raise DataError(f"{where} model_file is not XML ({exc})") from exc
     except SceneError as exc:
         raise DataError(f"{where} model_file does not compile: {exc}") from exc
     model = scene.model

@@ -115,13 +115,14 @@ class Replayer:
     """Replays the demonstrations of one file (opened read-only: replay never changes it)."""
 
     def __init__(self, path: str | Path, mode: str = "actions", render: str = "none", video: str | Path | None = None,
-                 camera: str | None = None) -> None:
+                 camera: str | None = None, assets: str | Path | None = None) -> None:
         if mode not in MODES:
             raise DataError(f"unknown replay mode {mode!r}; choose one of: {', '.join(MODES)}")
         self.path = Path(path)
         self.mode = mode
         self.render = render
         self.camera = camera or VIDEO_CAMERA
+        self.assets = Path(assets) if assets is not None else None  # for foreign model_files' meshes
         self.file = open_file(path)
         self.names = demo_names(self.file)
         self.control_freq = _control_freq(self.file)
@@ -142,7 +143,7 @@ class Replayer:
 
     def replay(self, name: str) -> ReplayResult:
         """Replay one demonstration."""
-        demo = read_demo(self.file, name)
+        demo = read_demo(self.file, name, self.assets)
         start = time.perf_counter()
         if self.mode == "actions":
             env = rebuild_env(controller_settings(self.file, demo), demo.scene, f"{self.path}: {DATA}/{name}")

@@ -15,6 +15,7 @@ import h5py
 import numpy as np
 import robosuite
 
+ROBOMIMIC_NAMES = {"object": "object-state"}  # robomimic's name for robosuite's concatenated object observation
 FLAGS = dict(has_renderer=False, has_offscreen_renderer=False, use_camera_obs=False, ignore_done=True)
 
 
@@ -33,9 +34,10 @@ def from_model_file(f: h5py.File, demos: list[str]) -> dict:
             env.sim.forward()
             obs = env._get_observations(force_update=True)
             for key, recorded in group["obs"].items():
-                if key.endswith("_image") or key not in obs:
+                theirs = obs.get(ROBOMIMIC_NAMES.get(key, key))
+                if key.endswith("_image") or theirs is None:
                     continue
-                diff = float(np.max(np.abs(np.asarray(obs[key], dtype=np.float64) - recorded[i])))
+                diff = float(np.max(np.abs(np.asarray(theirs, dtype=np.float64) - recorded[i])))
                 worst[key] = max(worst.get(key, 0.0), diff)
         success[name] = bool(env._check_success())
     env.close()

@@ -15,6 +15,7 @@ import argparse
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -72,6 +73,7 @@ def main() -> None:
     record_s = record(data, args.demos)
     site = ROBOSUITE.run(["-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip()
     config = bc_config(folder, args.epochs, args.steps_per_epoch, args.rollouts, args.horizon)
+    shutil.rmtree(folder / "bc", ignore_errors=True)  # robomimic asks on stdin before reusing its output folder
     start = time.perf_counter()
     proc = ROBOSUITE.run([str(Path(site) / "robomimic" / "scripts" / "train.py"), "--config", str(config),
                           "--dataset", str(data)], timeout=6 * 3600, cwd=folder,

@@ -1,7 +1,7 @@
 """How well our data transfers: robomimic BC trained on scripted Lift demos from mjteleop, evaluated in robosuite's Lift.
 
 Records ``--demos`` scripted-expert Lift demos with ``mjteleop lift --device scripted``, trains robomimic 0.3.0's
-BC (its default MLP, low-dim obs) on the file as it is in the ROBOSUITE side environment of tests/side_env.py
+BC (low-dim obs, a 256x256 MLP by default to fit CPU time; robomimic's default is 1024x1024) on the file as it is in the ROBOSUITE side environment of tests/side_env.py
 (robosuite 1.5.2, mujoco 3.9.0, CPU torch), and lets robomimic's own rollouts (train.py, after the last epoch)
 run the policy in robosuite's own Lift, built from the file's env_args. Prints one table with the success rate.
 
@@ -38,8 +38,8 @@ def record(out: Path, demos: int) -> float:
     return time.perf_counter() - start
 
 
-def bc_config(folder: Path, epochs: int, steps_per_epoch: int, rollouts: int, horizon: int) -> Path:
-    """robomimic's default BC with rollouts only after the last epoch (everything not set is robomimic's default)."""
+def bc_config(folder: Path, epochs: int, steps_per_epoch: int, rollouts: int, horizon: int, layers: list[int]) -> Path:
+    """robomimic's BC with rollouts only after the last epoch (everything not set is robomimic's default)."""
     config = {
         "algo_name": "bc",
         "experiment": {
@@ -50,6 +50,7 @@ def bc_config(folder: Path, epochs: int, steps_per_epoch: int, rollouts: int, ho
         },
         "train": {"output_dir": str(folder / "bc"), "num_epochs": epochs, "batch_size": 100, "seq_length": 1,
                   "hdf5_cache_mode": "all", "num_data_workers": 0, "cuda": False, "seed": 1},
+        "algo": {"actor_layer_dims": layers},
         "observation": {"modalities": {"obs": {"low_dim": LOW_DIM, "rgb": []}}},
     }
     path = folder / "bc.json"
@@ -63,6 +64,7 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, default=100)
     parser.add_argument("--steps-per-epoch", type=int, default=100, help="gradient steps per epoch (batch 100)")
     parser.add_argument("--rollouts", type=int, default=50, help="robomimic rollout episodes in robosuite's Lift")
+    parser.add_argument("--layers", default="256,256", help="MLP hidden sizes (robomimic's default is 1024,1024)")
     parser.add_argument("--horizon", type=int, default=200, help="rollout horizon in control steps")
     parser.add_argument("--out", type=Path, default=None, help="keep the data, config and training log here")
     args = parser.parse_args()
@@ -72,7 +74,8 @@ def main() -> None:
     data = folder / "lift.hdf5"
     record_s = record(data, args.demos)
     site = ROBOSUITE.run(["-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip()
-    config = bc_config(folder, args.epochs, args.steps_per_epoch, args.rollouts, args.horizon)
+    config = bc_config(folder, args.epochs, args.steps_per_epoch, args.rollouts, args.horizon,
+                       [int(n) for n in args.layers.split(",")])
     shutil.rmtree(folder / "bc", ignore_errors=True)  # robomimic asks on stdin before reusing its output folder
     start = time.perf_counter()
     proc = ROBOSUITE.run([str(Path(site) / "robomimic" / "scripts" / "train.py"), "--config", str(config),
@@ -86,7 +89,7 @@ def main() -> None:
     epoch, env_name, stats = found[-1][0], found[-1][1], json.loads(found[-1][2])
     rows = [
         ("demos recorded (scripted expert)", f"{args.demos} in {record_s:.0f} s"),
-        ("BC training (robomimic default MLP)", f"{epoch} epochs x {args.steps_per_epoch} steps, batch 100, {train_s:.0f} s with rollouts"),
+        (f"BC training (MLP {args.layers})", f"{epoch} epochs x {args.steps_per_epoch} steps, batch 100, {train_s:.0f} s with rollouts"),
         ("evaluated in", f"robosuite {env_name} (from the file's env_args), {args.rollouts} episodes, horizon {args.horizon}"),
         ("success rate", f"{stats['Success_Rate']:.2f}"),
         ("mean episode length", f"{stats['Horizon']:.1f} steps"),

@@ -64,8 +64,15 @@ def _screenshot(screen: Screen, folder: Path) -> np.ndarray:
 
 
 def _not_black(pixels: np.ndarray) -> bool:
+    """A rendered scene, not a blank or loading screen: contrast and many colours (fewer in an 84 px image)."""
     colours = np.unique(pixels.reshape(-1, 3), axis=0).shape[0]
-    return bool(pixels.std() > 20 and colours > 500)
+    return bool(pixels.std() > 20 and colours > min(500, pixels.shape[0] * pixels.shape[1] // 50))
+
+
+def _red_pixels(pixels: np.ndarray) -> int:
+    """Pixels of the red cube (Lift's cube, Stack's cube A)."""
+    r, g, b = (pixels[..., i].astype(int) for i in range(3))
+    return int(np.sum((r > 120) & (g < 60) & (b < 60)))
 
 
 def _playback(site: Path, folder: Path, env: dict[str, str], *extra: str, episodes: int, screen: Screen | None = None,
@@ -162,7 +169,9 @@ def test_robomimic_playback_dataset_renders_the_scene(site, recorded, task):
     assert len(frames) >= 10 and all(_not_black(frame) for frame in frames[:: max(1, len(frames) // 5)])
 
 
-@pytest.mark.parametrize("task", TASKS)
+# Lift only: robomimic 0.3.0's dataset_states_to_obs.py calls env.get_reward() -> robosuite's reward() without an
+# action, which robosuite 1.5.2's Stack.reward(self, action) requires, so it fails on every Stack file (robosuite's own too).
+@pytest.mark.parametrize("task", ["lift"])
 def test_robomimic_dataset_states_to_obs_adds_84px_agentview(site, recorded, task):
     folder = recorded[task]
     _side([str(site / "robomimic" / "scripts" / "dataset_states_to_obs.py"), "--dataset", str(folder / "demo.hdf5"),
@@ -172,7 +181,7 @@ def test_robomimic_dataset_states_to_obs_adds_84px_agentview(site, recorded, tas
         for name in ours["data"]:
             images = out[f"data/{name}/obs/agentview_image"][()]
             assert images.shape == (ours[f"data/{name}/actions"].shape[0], 84, 84, 3) and images.dtype == np.uint8
-            assert _not_black(images[0]) and _not_black(images[-1])
+            assert _not_black(images[0]) and _not_black(images[-1]) and _red_pixels(images[0]) >= 5, _red_pixels(images[0])
             eef = np.max(np.abs(out[f"data/{name}/obs/robot0_eef_pos"][()] - ours[f"data/{name}/obs/robot0_eef_pos"][()]))
             assert eef <= OBS_TOLERANCE, eef
 

@@ -55,12 +55,22 @@ def _side(args: list[str], cwd: Path, timeout: float = 600) -> subprocess.Comple
     return proc
 
 
-def _screenshot(screen: Screen, folder: Path) -> np.ndarray:
-    """The whole X screen as RGB (PNG24: a black screen would otherwise come back as a grey image)."""
-    xwd, png = folder / "screen.xwd", folder / "screen.png"
-    screen.run("xwd", "-root", "-silent", "-out", str(xwd))
-    screen.run(*screen.convert, str(xwd), f"PNG24:{png}")
-    return iio.imread(png)[..., :3].astype(np.int16)
+def _screenshot(screen: Screen, folder: Path) -> np.ndarray | None:
+    """The whole X screen as RGB, read from ``xwd -root`` directly (ImageMagick's conversion is too slow to catch
+    robosuite's short-lived windows); None when a window vanished while xwd read it (an X error)."""
+    xwd = folder / "screen.xwd"
+    proc = subprocess.run(["xwd", "-root", "-silent", "-out", str(xwd)], env=screen.env, capture_output=True, text=True,
+                          timeout=30, check=False)
+    if proc.returncode != 0:
+        assert "X Error of failed request" in proc.stderr, proc.stderr  # BadDrawable, BadColor, ...: not the server
+        return None
+    raw = xwd.read_bytes()
+    header = np.frombuffer(raw[:100], dtype=">u4")  # XWD version 7: 25 big-endian CARD32 fields
+    size, width, height, order, bits, stride, ncolors = (int(header[i]) for i in (0, 4, 5, 7, 11, 12, 19))
+    assert bits in (24, 32) and order == 0, (bits, order)  # LSB first: B, G, R (, pad) per pixel
+    start, step = size + 12 * ncolors, bits // 8
+    rows = np.frombuffer(raw[start : start + height * stride], dtype=np.uint8).reshape(height, stride)
+    return rows[:, : width * step].reshape(height, width, step)[..., 2::-1].astype(np.int16)
 
 
 def _not_black(pixels: np.ndarray) -> bool:
@@ -76,9 +86,11 @@ def _red_pixels(pixels: np.ndarray) -> int:
 
 
 def _playback(site: Path, folder: Path, env: dict[str, str], *extra: str, episodes: int, screen: Screen | None = None,
-              timeout: float = 240) -> tuple[str, int]:
-    """Run robosuite's playback script (it loops forever) until it started ``episodes`` + 1 episodes, i.e.
-    played ``episodes`` to the end; returns (its output, screenshots taken until one was not black: 0 = none)."""
+              timeout: float = 180) -> tuple[str, int]:
+    """Run robosuite's playback script (it loops forever) until it started ``episodes`` + 1 episodes, i.e. played
+    ``episodes`` to the end, and (with ``screen``) until a screenshot showed the scene; returns (its output, the
+    number of the first screenshot that was not black: 0 = none). Its viewer window lives only while an episode
+    plays (a new one per episode, "LOADING..." at first), so screenshots are taken as fast as they convert."""
     script = site / "robosuite" / "scripts" / "playback_demonstrations_from_hdf5.py"
     log = folder / f"playback{'-'.join(extra)}.log"
     with open(log, "w") as out:
@@ -87,14 +99,15 @@ def _playback(site: Path, folder: Path, env: dict[str, str], *extra: str, episod
     seen, shots, end = 0, 0, time.monotonic() + timeout
     try:
         while time.monotonic() < end and proc.poll() is None:
-            text = log.read_text()
-            if screen is not None and seen == 0 and text.count(PLAYING) >= 1:
-                shots += 1
-                if _not_black(_screenshot(screen, folder)):
-                    seen = shots
-            if text.count(PLAYING) > episodes and (screen is None or seen or shots >= 60):
+            started = log.read_text().count(PLAYING)
+            if started > episodes and (screen is None or seen):
                 break
-            time.sleep(0.25)
+            if screen is not None and not seen and started >= 1:
+                shots += 1
+                pixels = _screenshot(screen, folder)
+                seen = shots if pixels is not None and _not_black(pixels[::2, ::2]) else 0
+            else:
+                time.sleep(0.25)
         alive = proc.poll() is None
     finally:
         proc.kill()
@@ -109,7 +122,7 @@ def _playback(site: Path, folder: Path, env: dict[str, str], *extra: str, episod
 def test_robosuite_playback_of_states_shows_the_scene(site, recorded, xserver, tmp_path, task):  # noqa: F811
     env = {**xserver, "PATH": "/usr/bin:/bin"}
     _, seen = _playback(site, recorded[task], env, episodes=DEMOS, screen=Screen(xserver, tmp_path))
-    print(f"{task}: robosuite's viewer showed the scene in screenshot {seen}")
+    print(f"{task}: robosuite's viewer showed the scene in screenshot {seen}")  # 0: none before the timeout
     assert seen > 0, "every screenshot of robosuite's viewer was black"
 
 

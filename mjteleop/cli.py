@@ -351,11 +351,12 @@ def _replay_command(args: argparse.Namespace) -> int:
         raise UsageError("--overlay writes text into the --video frames: add --video OUT.mp4")
     if args.video is not None and mode == "native":
         raise UsageError("--video renders offscreen, the scrubbable viewer is --render native: choose one")
-    problems = check_file(args.file)  # replay only what it can replay faithfully
+    problems = check_file(args.file, assets=args.assets)  # replay only what it can replay faithfully
     if problems:
         more = f" (and {len(problems) - 1} more: mjteleop info {args.file} --check)" if len(problems) > 1 else ""
         raise MjteleopError(problems[0] + more)
-    replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera, overlay=args.overlay)
+    replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera, overlay=args.overlay,
+                        assets=args.assets)
     try:
         results = replayer.run(args.demo)
     finally:
@@ -435,6 +436,9 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="write the replay to this video")
     p.add_argument("--camera", default=None, metavar="NAME", help="camera of the offscreen video (default: frontview)")
     p.add_argument("--overlay", action="store_true", help="write task, demo, step and success into the --video frames")
+    p.add_argument("--assets", default=None, metavar="DIR",
+                   help="where the meshes and textures of a file recorded elsewhere are, e.g. robosuite/models/assets "
+                        "(default: an installed robosuite's)")
     p = commands.add_parser("info", help="table of the demonstrations in a file")
     p.set_defaults(func=_info_command)
     p.add_argument("file", metavar="FILE.hdf5")

@@ -173,26 +173,25 @@ def project_dependencies() -> tuple[str, ...]:
 # -- the pinned clients and files the tests use -------------------------------------------------
 GYM_HIL = PinnedFile("gym-hil", "0.1.14", "9a2799d47a4561e0b0bb8d37fb3d84934657240be328d13991ea06758726533d")
 GENESIS_WORLD = PinnedFile("genesis-world", "1.4.5", "7ce8fcc8b0af9a87907e550b5f373b27af3f6ca622e843ce12dc51e8a93a03fd")
-# robomimic 0.3.0 next to mjteleop's own dependencies (mujoco 4, mink): trains a BC checkpoint on our
-# files and runs it through `mjteleop ... --policy robomimic:PATH.pth`, the checkout on PYTHONPATH.
-# torchvision and egl_probe are imported at module level by robomimic and never used for low-dim BC.
-ROBOMIMIC = SideEnv(
-    "robomimic-mjteleop",
-    (
-        ("torch==2.13.0",),
-        project_dependencies(),
-        ("--no-deps", "robomimic==0.3.0"),
-        ("psutil==7.2.2", "termcolor==3.4.0", "tensorboard==2.22.0", "tensorboardX==2.6.5", "imageio==2.38.2",
-         "matplotlib==3.11.2"),
-    ),
-    {
-        "egl_probe": "def get_available_devices():\n    return []\n",
-        "torchvision": "",
-        "torchvision.models": "",
-        "torchvision.transforms": "def Lambda(fn):\n    return fn\n\n\ndef Compose(fns):\n    return fns\n",
-        "torchvision.transforms.functional": "",
-    },
+# robomimic 0.3.0 goes in with --no-deps beside a CPU torch, with its light dependencies. Its
+# module-level imports of mujoco_py (robosuite < 1.4), egl_probe (GPU selection) and torchvision
+# (image encoders, never built for low-dim policies) are stubbed: nothing here calls them.
+ROBOMIMIC_STEPS = (
+    ("--no-deps", "robomimic==0.3.0"),
+    ("h5py==3.16.0", "psutil==7.2.2", "tqdm==4.70.1", "termcolor==3.4.0", "tensorboard==2.22.0",
+     "tensorboardX==2.6.5", "imageio==2.38.2", "imageio-ffmpeg==0.8.2", "matplotlib==3.11.2"),
 )
+ROBOMIMIC_STUBS = {
+    "mujoco_py": "class _Builder:\n    MujocoException = Exception\n\n\nbuilder = _Builder()\n",
+    "egl_probe": "def get_available_devices():\n    return []\n",
+    "torchvision": "",
+    "torchvision.models": "",
+    "torchvision.transforms": "def Lambda(fn):\n    return fn\n\n\ndef Compose(fns):\n    return fns\n",
+    "torchvision.transforms.functional": "",
+}
+# robomimic next to mjteleop's own dependencies (mujoco 4, mink): trains a BC checkpoint on our files
+# and runs it through `mjteleop ... --policy robomimic:PATH.pth`, the checkout on PYTHONPATH.
+ROBOMIMIC = SideEnv("robomimic-mjteleop", (("torch==2.13.0",), project_dependencies(), *ROBOMIMIC_STEPS), ROBOMIMIC_STUBS)
 
 
 # LeRobot 0.4.4 (the newest on PyPI) asks for torch < 2.11 and pulls CUDA wheels: it goes in with --no-deps beside
@@ -214,3 +213,10 @@ LEROBOT = SideEnv(
 # Older MuJoCo releases, to check that recorded model_files compile where robosuite runs (3.3 .. 3.9).
 MUJOCO_33 = SideEnv("mujoco33", (("mujoco==3.3.0", "numpy<2.3"),))
 MUJOCO_39 = SideEnv("mujoco39", (("mujoco==3.9.0", "numpy<2.3"),))
+
+# robosuite 1.5.2 (needs mujoco 3.x) with robomimic: robosuite's and robomimic's own scripts on our files.
+ROBOSUITE = SideEnv(
+    "robosuite",
+    (("torch==2.13.0",), ("robosuite==1.5.2", "mujoco==3.9.0", "numpy==1.26.4"), *ROBOMIMIC_STEPS),
+    ROBOMIMIC_STUBS,
+)

@@ -36,13 +36,14 @@ NUMERIC_KINDS = "fiub"  # float, signed, unsigned, bool
 H5PY_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError, UnicodeDecodeError)  # h5py on damaged objects
 
 
-def check_file(path: str | Path) -> list[str]:
-    """Every problem of the file at ``path``, one line each (empty: the file is sound)."""
+def check_file(path: str | Path, assets: str | Path | None = None) -> list[str]:
+    """Every problem of the file at ``path``, one line each (empty: the file is sound); ``assets``
+    as for :func:`~mjteleop.data.layout.read_demo`."""
     with open_file(path) as f:
-        return file_problems(f)
+        return file_problems(f, assets)
 
 
-def file_problems(f: h5py.File) -> list[str]:
+def file_problems(f: h5py.File, assets: str | Path | None = None) -> list[str]:
     """Every problem of an open demonstration file, one line each."""
     path = f.filename
     try:
@@ -62,7 +63,7 @@ def file_problems(f: h5py.File) -> list[str]:
     for name in names:
         where = f"{path}: {DATA}/{name}"
         try:
-            demo = read_demo(f, name, structure_checked=True)
+            demo = read_demo(f, name, structure_checked=True, assets=None if assets is None else Path(assets))
             _check_values(where, f[DATA][name], demo)
             if template is None and demo.task_params is not None:
                 template = _task_template(f, demo, where)

@@ -121,13 +121,14 @@ class Replayer:
     """Replays the demonstrations of one file (opened read-only: replay never changes it)."""
 
     def __init__(self, path: str | Path, mode: str = "actions", render: str = "none", video: str | Path | None = None,
-                 camera: str | None = None, overlay: bool = False) -> None:
+                 camera: str | None = None, overlay: bool = False, assets: str | Path | None = None) -> None:
         if mode not in MODES:
             raise DataError(f"unknown replay mode {mode!r}; choose one of: {', '.join(MODES)}")
         self.path = Path(path)
         self.mode = mode
         self.render = render
         self.camera = camera or VIDEO_CAMERA
+        self.assets = Path(assets) if assets is not None else None  # for foreign model_files' meshes
         self.file = open_file(path)
         self.names = demo_names(self.file)
         self.control_freq = _control_freq(self.file)
@@ -142,7 +143,7 @@ class Replayer:
         if not names:
             raise DataError(f"{self.path}: no demonstrations to replay")
         if demo is not None and demo not in self.names:
-            read_demo(self.file, demo)  # the layout's one-line error for a missing demo
+            read_demo(self.file, demo, assets=self.assets)  # the layout's one-line error for a missing demo
         if self.render == "native":
             from mjteleop.display.replay_viewer import ReplayViewer
 
@@ -164,7 +165,7 @@ class Replayer:
         return Trajectory(result, model, np.array(tape.states), np.array(success))
 
     def _replay(self, name: str, tape_type: type[_Tape] | None) -> tuple[ReplayResult, mujoco.MjModel, _Tape | None, list[bool]]:
-        demo = read_demo(self.file, name)
+        demo = read_demo(self.file, name, assets=self.assets)
         start = time.perf_counter()
         if self.mode == "actions":
             env = rebuild_env(controller_settings(self.file, demo), demo.scene, f"{self.path}: {DATA}/{name}")

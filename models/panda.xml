@@ -2,8 +2,8 @@
   Franka Emika Panda arm, written for mjteleop from Franka's public numbers: modified DH
   kinematics, joint position/velocity/torque limits, identified link masses. Primitive geometry
   only; no external files. Names follow robosuite's Panda (link1, joint1, torq_j1, right_hand);
-  scenes attach this model with the prefix "robot0_" and the gripper (panda_gripper.xml) at
-  right_hand with the prefix "gripper0_right_" (mjteleop.sim.bundled).
+  scenes attach this model with the prefix "robot0_"; it attaches its gripper (panda_gripper.xml)
+  at right_hand with the prefix "gripper0_right_", as robosuite composes a robot and its gripper.
 
   Each body's pos/quat is the modified-DH step of its joint: Rx(alpha) Tx(a) Rz(theta) Tz(d),
   i.e. pos = (a, -sin(alpha) d, cos(alpha) d) and quat = rotation about x by alpha.
@@ -18,6 +18,10 @@
   <compiler angle="radian" autolimits="true"/>
 
   <option timestep="0.002" integrator="implicitfast"/>
+
+  <asset>
+    <model name="panda_gripper" file="panda_gripper.xml"/>
+  </asset>
 
   <default>
     <default class="panda">
@@ -119,6 +123,7 @@
                          degrees about z with robosuite's quaternion. The gripper is attached here. -->
                     <body name="right_hand" pos="0 0 0.1065" quat="0.924 0 0 -0.383">
                       <camera name="eye_in_hand" pos="0.06 0 0.0355" xyaxes="0 -1 0 -1 0 0" fovy="75"/>
+                      <attach model="panda_gripper" body="right_gripper" prefix="gripper0_right_"/>
                     </body>
                   </body>
                 </body>
@@ -141,6 +146,6 @@
   </actuator>
 
   <keyframe>
-    <key name="home" qpos="0 0.19635 0 -2.61799 0 2.94159 0.785398"/>
+    <key name="home" qpos="0 0.19635 0 -2.61799 0 2.94159 0.785398 0.04 -0.04" ctrl="0 0 0 0 0 0 0 0.04 -0.04"/>
   </keyframe>
 </mujoco>

@@ -4,7 +4,7 @@
   states and observations mean the same: the gripper frame right_gripper is turned -90 degrees
   about z from the flange it is attached to; finger_joint1 opens towards +0.04 and finger_joint2
   towards -0.04; the end effector is the site grip_site on body eef, 0.097 past the flange, between
-  the pads. Scenes attach it at the arm's right_hand with the prefix "gripper0_right_".
+  the pads. The arm (panda.xml) attaches it at its right_hand with the prefix "gripper0_right_".
 
   Visual geoms are group 1 without contacts, collision geoms group 0 and transparent, as in robosuite.
 -->
@@ -77,8 +77,4 @@
     <position class="gripper" name="gripper_finger_joint1" joint="finger_joint1" ctrlrange="0 0.04"/>
     <position class="gripper" name="gripper_finger_joint2" joint="finger_joint2" ctrlrange="-0.04 0"/>
   </actuator>
-
-  <keyframe>
-    <key name="home" qpos="0.04 -0.04" ctrl="0.04 -0.04"/>
-  </keyframe>
 </mujoco>

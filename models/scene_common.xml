@@ -2,7 +2,8 @@
   What Lift and Stack share: physics options, floor, lights, the table, the robot's pedestal and
   the mount where the Panda is attached with the prefix "robot0_" (each scene declares
   the <model> asset itself: MuJoCo resolves a <model> file inside an include wrongly), and robosuite's four cameras.
-  mjteleop.sim.bundled attaches the gripper at robot0_right_hand and adds the home keyframe.
+  The arm brings its gripper and its home keyframe (robot0_home); mjteleop.sim.bundled renames
+  the gripper's nested names robot0_gripper0_right_* to robosuite's gripper0_right_*.
 -->
 <mujoco>
   <compiler angle="radian" autolimits="true"/>

@@ -164,7 +164,6 @@ def _recorder(args: argparse.Namespace, env: TeleopEnv, device: Device) -> HDF5R
         return None
     from mjteleop.data.images import parse_cameras
     from mjteleop.data.recorder import HDF5Recorder
-
     from mjteleop.devices.takeover import Takeover
 
     cameras = parse_cameras(args.cameras) if args.cameras else ()

@@ -24,6 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from side_env import ROBOSUITE  # noqa: E402
+from table import print_table  # noqa: E402  (benchmarks/table.py, beside this script)
 
 LOW_DIM = ["robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "object"]
 ROLLOUT = re.compile(r"Epoch (\d+) Rollouts took .*?with results:\nEnv: (\w+)\n(\{.*?\n\})", re.S)
@@ -94,9 +95,7 @@ def main() -> None:
         ("success rate", f"{stats['Success_Rate']:.2f}"),
         ("mean episode length", f"{stats['Horizon']:.1f} steps"),
     ]
-    width = max(len(r[0]) for r in rows)
-    for name, value in rows:
-        print(f"{name.ljust(width)}  {value}")
+    print_table("robomimic BC on mjteleop demos, rollouts in robosuite's Lift", rows)
     print(f"(data, config and log in {folder})")
 
 

@@ -27,6 +27,7 @@ import json, resource, sys, time
 import numpy as np
 from mjteleop.devices.scripted import ScriptedExpert
 from mjteleop.env import TeleopEnv
+from table import print_table  # noqa: E402  (benchmarks/table.py, beside this script)
 env = TeleopEnv("lift")
 device = ScriptedExpert("lift", seed=0)
 obs = env.reset(0)
@@ -168,11 +169,7 @@ def main() -> None:
         ("process start -> first control step", f"{start['first_step_s']:.2f} s", "goal < 0.5 s"),
         ("peak RSS (2000 steps)", f"{start['rss_mb']:.0f} MB", f"goal < 200 MB; robosuite {ROBOSUITE['rss_mb']:.0f} MB"),
     ]
-    width = max(len(r[0]) for r in rows)
-    print(f"{'Lift, bundled Panda':<{width}}  {'value':>16}  note")
-    print("-" * (width + 40))
-    for name, value, note in rows:
-        print(f"{name:<{width}}  {value:>16}  {note}")
+    print_table("Lift, bundled Panda", rows)
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from mjteleop.data.replay import Replayer
 from mjteleop.devices.scripted import ScriptedExpert
 from mjteleop.env import TeleopEnv
 from mjteleop.session import Session
+from table import print_table  # noqa: E402  (benchmarks/table.py, beside this script)
 
 CAMERAS = ("agentview", "robot0_eye_in_hand")
 ROBOSUITE_REPLAY_1000 = 5.7  # s
@@ -138,10 +139,7 @@ def main() -> None:
             export_images(folder / "low_dim.hdf5", CAMERAS, 84, workers=workers, progress=False)
             wall = time.perf_counter() - start
             rows.append((f"export-images 2 cameras 84 px, --workers {workers} (steps/s)", f"{low_dim['steps'] / wall:.0f}"))
-    width = max(len(name) for name, _ in rows)
-    print(f"{'measure':<{width}}  value")
-    for name, value in rows:
-        print(f"{name:<{width}}  {value}")
+    print_table("measure", rows)
 
 
 if __name__ == "__main__":

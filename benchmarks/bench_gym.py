@@ -22,6 +22,7 @@ import numpy as np
 
 import mjteleop.gym  # noqa: F401  registers the ids
 from mjteleop.env import TeleopEnv
+from table import print_table  # noqa: E402  (benchmarks/table.py, beside this script)
 
 # Runs in a fresh interpreter; prints the seconds from before `import gymnasium` to after the first step.
 CHILD = r"""
@@ -85,11 +86,7 @@ def main() -> None:
         ("fresh process: import gymnasium -> first step", f"{min(wall):.2f} s", f"wall, best of 5 (median {np.median(wall):.2f} s); goal < 0.5 s"),
         ("  the same in CPU time", f"{min(cpu):.2f} s", f"median {np.median(cpu):.2f} s"),
     ]
-    width = max(len(r[0]) for r in rows)
-    print(f"{'Lift, random actions (CPU time)':<{width}}  {'value':>16}  note")
-    print("-" * (width + 40))
-    for name, value, note in rows:
-        print(f"{name:<{width}}  {value:>16}  {note}")
+    print_table("Lift, random actions (CPU time)", rows)
 
 
 if __name__ == "__main__":

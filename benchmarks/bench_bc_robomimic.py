@@ -24,7 +24,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from side_env import ROBOSUITE  # noqa: E402
-from table import print_table  # noqa: E402  (benchmarks/table.py, beside this script)
+from table import print_table  # noqa: E402  benchmarks/table.py, beside this script
 
 LOW_DIM = ["robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "object"]
 ROLLOUT = re.compile(r"Epoch (\d+) Rollouts took .*?with results:\nEnv: (\w+)\n(\{.*?\n\})", re.S)

@@ -18,6 +18,7 @@ import numpy as np
 
 from mjteleop.devices.scripted import ScriptedExpert
 from mjteleop.env import TeleopEnv
+from table import print_table  # benchmarks/table.py, beside this script
 
 ROBOSUITE = {"steps_per_s": 170.0, "build_s": 1.1, "rss_mb": 760.0}
 
@@ -27,7 +28,6 @@ import json, resource, sys, time
 import numpy as np
 from mjteleop.devices.scripted import ScriptedExpert
 from mjteleop.env import TeleopEnv
-from table import print_table  # noqa: E402  (benchmarks/table.py, beside this script)
 env = TeleopEnv("lift")
 device = ScriptedExpert("lift", seed=0)
 obs = env.reset(0)

@@ -25,7 +25,7 @@ from mjteleop.data.replay import Replayer
 from mjteleop.devices.scripted import ScriptedExpert
 from mjteleop.env import TeleopEnv
 from mjteleop.session import Session
-from table import print_table  # noqa: E402  (benchmarks/table.py, beside this script)
+from table import print_table  # benchmarks/table.py, beside this script
 
 CAMERAS = ("agentview", "robot0_eye_in_hand")
 ROBOSUITE_REPLAY_1000 = 5.7  # s

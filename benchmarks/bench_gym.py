@@ -22,7 +22,7 @@ import numpy as np
 
 import mjteleop.gym  # noqa: F401  registers the ids
 from mjteleop.env import TeleopEnv
-from table import print_table  # noqa: E402  (benchmarks/table.py, beside this script)
+from table import print_table  # benchmarks/table.py, beside this script
 
 # Runs in a fresh interpreter; prints the seconds from before `import gymnasium` to after the first step.
 CHILD = r"""

@@ -7,6 +7,7 @@ window manager's close button does it (a WM_DELETE_WINDOW message).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -60,6 +61,17 @@ def xserver():
     yield env
     server.terminate()
     server.wait(timeout=10)
+
+
+@contextlib.contextmanager
+def reaped(proc: subprocess.Popen):  # noqa: ANN201 - a context manager
+    """Run the block; whatever happens in it, leave no viewer process behind."""
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
 
 
 class Screen:
@@ -141,7 +153,7 @@ def test_viewer_shows_the_moving_arm_toggles_help_and_closes_cleanly(screen):
         [sys.executable, "-m", "mjteleop", "lift", "--device", "scripted", "--episodes", "20", "--seed", "1"],
         env=screen.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    try:
+    with reaped(proc):
         window = screen.wait_for_window(proc)
         wid, _, _, width, height = window
         time.sleep(1.5)
@@ -154,10 +166,6 @@ def test_viewer_shows_the_moving_arm_toggles_help_and_closes_cleanly(screen):
         with_help = screen.shot(window)
         requests, exit_seconds = screen.close(wid, proc)
         out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
 
     assert proc.returncode == 0 and "Traceback" not in err, err
     episodes = [line for line in out.splitlines() if line.startswith("episode ")]
@@ -214,7 +222,7 @@ def pixel_of(model: mujoco.MjModel, camera: str, point: np.ndarray, width: int, 
 def test_a_real_mouse_drag_moves_the_target_and_the_arm_follows(screen):
     proc = subprocess.Popen([sys.executable, "-c", DRIVER], env=screen.env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    try:
+    with reaped(proc):
         wid, _, _, width, height = screen.wait_for_window(proc)
         time.sleep(1.0)
         model = drag_target_scene("lift").model
@@ -234,10 +242,6 @@ def test_a_real_mouse_drag_moves_the_target_and_the_arm_follows(screen):
         time.sleep(0.5)
         screen.close(wid, proc)
         out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
 
     assert proc.returncode == 0 and "Traceback" not in err, err
     report = json.loads(out.splitlines()[-1])

@@ -25,7 +25,7 @@ from mjteleop.sim.arm import ArmSpecError
 from mjteleop.sim.assets import model_path
 from mjteleop.sim.robot import Robot
 from side_env import GENESIS_WORLD, GYM_HIL
-from test_display_native import OVERLAY_ROWS, not_blank, screen, xserver  # noqa: F401 - fixtures
+from test_display_native import OVERLAY_ROWS, not_blank, reaped, screen, xserver  # noqa: F401 - fixtures
 from test_embed_compose import ten_cm_moves
 
 
@@ -392,7 +392,7 @@ def test_an_arm_without_a_gripper_moves_in_the_viewer(screen):
          "--allow-no-gripper", "--device", "scripted", "--episodes", "1"],
         env=screen.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    try:
+    with reaped(proc):
         window = screen.wait_for_window(proc)
         first_drawn_frame(screen, window)
         time.sleep(1.0)
@@ -401,10 +401,6 @@ def test_an_arm_without_a_gripper_moves_in_the_viewer(screen):
         second = screen.shot(window)
         screen.close(window[0], proc)
         out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
     assert proc.returncode == 0 and "Traceback" not in err, err
     assert "no gripper found on ur5e: grasping is off" in err
     changed = (np.abs(first[OVERLAY_ROWS:] - second[OVERLAY_ROWS:]).max(axis=2) > 30).mean()

@@ -16,7 +16,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 from data_files import record
-from test_display_native import Screen, xserver  # noqa: F401  (the fixture, shared)
+from test_display_native import Screen, reaped, xserver  # noqa: F401  (the fixture, shared)
 
 from mjteleop.cli import main
 from mjteleop.data.recorder import HDF5Recorder
@@ -68,7 +68,7 @@ def test_review_keeps_one_episode_and_discards_the_next_with_real_keys(screen, t
          "--seed", "4", "--max-fr", "40", "--out", str(out)],
         env=screen.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    try:
+    with reaped(proc):
         window = screen.wait_for_window(proc)
         lines = Lines(proc)
         lines.wait_for(r"^episode 0: review")
@@ -81,10 +81,6 @@ def test_review_keeps_one_episode_and_discards_the_next_with_real_keys(screen, t
         lines.wait_for(r"^episode 1: success in \d+ steps \(success, discarded in review\)")
         proc.wait(timeout=60)
         err = proc.stderr.read()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
     assert proc.returncode == 0 and "Traceback" not in err, err
     with h5py.File(out, "r") as f:
         demos = sorted(f["data"].keys())
@@ -103,7 +99,7 @@ def two_demos(tmp_path_factory):
 def test_replay_viewer_pauses_steps_back_five_and_forward_five_and_changes_demo(screen, two_demos):
     proc = subprocess.Popen([sys.executable, "-m", "mjteleop", "replay", str(two_demos), "--render", "native"],
                             env=screen.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+    with reaped(proc):
         window = screen.wait_for_window(proc)
         lines = Lines(proc)
         lines.wait_for(r"^demo_1: \d+ steps, max divergence 0 ")
@@ -142,10 +138,6 @@ def test_replay_viewer_pauses_steps_back_five_and_forward_five_and_changes_demo(
         screen.close(window[0], proc)
         lines.wait_for(r"^max state divergence: 0$")
         err = proc.stderr.read()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
     assert proc.returncode == 0 and "Traceback" not in err, err
     moved = (np.abs(back - at_start).max(axis=2) > 30).mean()
     same = (np.abs(again - at_start).max(axis=2) > 30).mean()

@@ -20,7 +20,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from test_display_native import Screen, screen, xserver  # noqa: F401 (fixtures)
+from test_display_native import Screen, reaped, screen, xserver  # noqa: F401 (fixtures)
 
 from mjteleop.cli import _render_mode, build_parser
 from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
@@ -232,7 +232,7 @@ def keyboard_session(screen, env: dict[str, str], out: Path, press) -> tuple[str
          "--episodes", "1", "--camera", "frontview"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    try:
+    with reaped(proc):
         wid = screen.wait_for_window(proc)[0]
         time.sleep(1.0)
         screen.run("xdotool", "windowfocus", "--sync", str(wid))
@@ -240,10 +240,6 @@ def keyboard_session(screen, env: dict[str, str], out: Path, press) -> tuple[str
         time.sleep(1.5)  # the arm settles on its target
         screen.run("xdotool", "key", "F12")
         _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
     assert proc.returncode == 0 and "Traceback" not in err, err
     with h5py.File(out) as f:
         demo = f["data/demo_1"]

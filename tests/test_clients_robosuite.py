@@ -49,6 +49,20 @@ def recorded(tmp_path_factory) -> dict[str, Path]:
     return folders
 
 
+@pytest.fixture(scope="module")
+def held(tmp_path_factory) -> dict[str, Path]:
+    """A folder per task holding demo.hdf5 with one 1000-step episode in which the arm holds still (kept with
+    --keep-failed): robosuite's viewer window lives only while an episode plays, so this one stays up long enough
+    for screenshots on a busy machine; the short expert demos above come and go in about a second."""
+    folders = {}
+    for task in TASKS:
+        folder = tmp_path_factory.mktemp(f"{task}_held")
+        assert record(folder / "demo.hdf5", "--keep-failed", "--pos-sensitivity", "0", "--rot-sensitivity", "0",
+                      task=task, episodes=1) == 0
+        folders[task] = folder
+    return folders
+
+
 def _side(args: list[str], cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess[str]:
     proc = ROBOSUITE.run(args, cwd=cwd, env=SIDE_ENV, timeout=timeout)
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stdout[-2000:] + proc.stderr[-4000:]
@@ -119,9 +133,11 @@ def _playback(site: Path, folder: Path, env: dict[str, str], *extra: str, episod
 
 
 @pytest.mark.parametrize("task", TASKS)
-def test_robosuite_playback_of_states_shows_the_scene(site, recorded, xserver, tmp_path, task):  # noqa: F811
+def test_robosuite_playback_of_states_shows_the_scene(site, held, xserver, tmp_path, task):  # noqa: F811
     env = {**xserver, "PATH": "/usr/bin:/bin"}
-    _, seen = _playback(site, recorded[task], env, episodes=DEMOS, screen=Screen(xserver, tmp_path))
+    # each episode opens a new window that shows the scene only after a few software-rendered frames; on a busy
+    # machine that takes several episodes, so this waits longer than the other playbacks
+    _, seen = _playback(site, held[task], env, episodes=0, screen=Screen(xserver, tmp_path), timeout=420)
     print(f"{task}: robosuite's viewer showed the scene in screenshot {seen}")  # 0: none before the timeout
     assert seen > 0, "every screenshot of robosuite's viewer was black"
 

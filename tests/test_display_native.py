@@ -26,6 +26,7 @@ from mjteleop.display.drag_target import drag_target_scene
 
 SCREEN = (1280, 960)
 OVERLAY_ROWS = 170  # the status and help text boxes sit in the window's top rows
+WAIT = 600.0  # s: a bound for a window to appear or draw, far beyond what a loaded machine needs; waits end sooner
 
 
 def _imagemagick() -> list[str]:
@@ -84,7 +85,7 @@ class Screen:
     def run(self, *args: str) -> str:
         return subprocess.run(args, env=self.env, check=True, capture_output=True, text=True, timeout=30).stdout
 
-    def wait_for_window(self, proc: subprocess.Popen, timeout: float = 60.0) -> tuple[int, int, int, int, int]:
+    def wait_for_window(self, proc: subprocess.Popen, timeout: float = WAIT) -> tuple[int, int, int, int, int]:
         """(id, x, y, width, height) of the viewer window once it is mapped."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
@@ -106,23 +107,32 @@ class Screen:
         self.run("xwd", "-root", "-silent", "-out", str(xwd))
         self.run(*self.convert, str(xwd), str(png))
         _, x, y, w, h = window
-        return iio.imread(png)[y : y + h, x : x + w, :3].astype(np.int16)
+        return iio.imread(png, mode="RGB")[y : y + h, x : x + w].astype(np.int16)  # RGB even while the screen is one colour
+
+    def shot_until(self, window: tuple[int, int, int, int, int], ready, timeout: float = WAIT) -> np.ndarray:
+        """Screenshots of the window until ``ready(pixels)``: waits for the drawing, not for a fixed time."""
+        end = time.monotonic() + timeout
+        while True:
+            pixels = self.shot(window)
+            if ready(pixels) or time.monotonic() > end:
+                return pixels  # the caller's assertion says what was not drawn
+            time.sleep(0.3)
 
     def close(self, wid: int, proc: subprocess.Popen) -> tuple[int, float]:
         """Close the window as a window manager's close button does: (requests sent, seconds to exit).
 
         On a fresh Xvfb, GLFW now and then lets a close request pass unseen (a person would click
-        again), so the request is repeated every 2 s, for at most 30 s.
+        again), so the request is repeated every 2 s, for at most 120 s.
         """
         start = time.monotonic()
-        for sent in range(1, 16):
+        for sent in range(1, 61):
             self._send_close(wid)
             try:
                 proc.wait(timeout=2.0)
                 return sent, time.monotonic() - start
             except subprocess.TimeoutExpired:
                 continue
-        raise AssertionError("the session did not end after 15 close requests")
+        raise AssertionError("the session did not end after 60 close requests")
 
     def _send_close(self, wid: int) -> None:
         from Xlib import X, display, protocol
@@ -150,22 +160,25 @@ def not_blank(pixels: np.ndarray) -> None:
 
 def test_viewer_shows_the_moving_arm_toggles_help_and_closes_cleanly(screen):
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mjteleop", "lift", "--device", "scripted", "--episodes", "20", "--seed", "1"],
+        [sys.executable, "-m", "mjteleop", "lift", "--device", "scripted", "--episodes", "1000", "--seed", "1"],
         env=screen.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
+    right = slice(None)  # set from the window's width below
+    bright = lambda img: int((img[:OVERLAY_ROWS, right].min(axis=2) > 200).sum())  # noqa: E731
     with reaped(proc):
         window = screen.wait_for_window(proc)
         wid, _, _, width, height = window
-        time.sleep(1.5)
-        first = screen.shot(window)
-        time.sleep(1.0)
-        second = screen.shot(window)
+        # The right quarter of the top rows: the help box is right-aligned there, and the arm, which
+        # can rise into the top rows further left, never reaches it (a screenshot there was flaky).
+        right = slice(3 * width // 4, width)
+        # Each wait is for something to be drawn, however slowly a loaded machine draws it.
+        first = screen.shot_until(window, _is_scene)
+        second = screen.shot_until(window, lambda img: _moved(first, img) > 0.002)
         screen.run("xdotool", "mousemove", "--window", str(wid), str(width // 2), str(height // 2))
         screen.run("xdotool", "key", "F9")  # XTEST, to the focused window, like a real key press
-        time.sleep(1.5)
-        with_help = screen.shot(window)
+        with_help = screen.shot_until(window, lambda img: bright(img) > bright(second) + 100)
         requests, exit_seconds = screen.close(wid, proc)
-        out, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=60)
 
     assert proc.returncode == 0 and "Traceback" not in err, err
     episodes = [line for line in out.splitlines() if line.startswith("episode ")]
@@ -173,18 +186,21 @@ def test_viewer_shows_the_moving_arm_toggles_help_and_closes_cleanly(screen):
     assert f"{len(episodes)} episodes, success rate" in out  # and the finished ones were kept
 
     not_blank(first)
-    scene_a, scene_b = first[OVERLAY_ROWS:], second[OVERLAY_ROWS:]
-    changed = np.abs(scene_a - scene_b).max(axis=2) > 30
-    print(f"\nviewer: {changed.mean():.2%} of the scene's pixels changed in 1 s; "
+    print(f"\nviewer: {_moved(first, second):.2%} of the scene's pixels changed between two screenshots; "
           f"closed after {requests} close request(s), exit {exit_seconds:.2f} s after the first")
-    assert changed.mean() > 0.002  # the arm moved (text rows excluded)
-
-    # The right quarter of the top rows: the help box is right-aligned there, and the arm, which
-    # can rise into the top rows further left, never reaches it (a screenshot there was flaky).
-    right = slice(3 * width // 4, width)
-    bright = lambda img: int((img[:OVERLAY_ROWS, right].min(axis=2) > 200).sum())  # noqa: E731
+    assert _moved(first, second) > 0.002  # the arm moved (text rows excluded)
     print(f"bright help pixels: {bright(with_help)} with F9, {bright(second)} before")
     assert bright(with_help) > bright(second) + 100  # F9 put the help text in the top right corner
+
+
+def _is_scene(pixels: np.ndarray) -> bool:
+    colours = np.unique(pixels.reshape(-1, 3), axis=0).shape[0]
+    return bool(pixels.std() > 20 and colours > 500)
+
+
+def _moved(a: np.ndarray, b: np.ndarray) -> float:
+    """Share of the scene's pixels (text rows excluded) that differ between two screenshots."""
+    return float((np.abs(a[OVERLAY_ROWS:] - b[OVERLAY_ROWS:]).max(axis=2) > 30).mean())
 
 
 DRIVER = textwrap.dedent("""
@@ -220,11 +236,15 @@ def pixel_of(model: mujoco.MjModel, camera: str, point: np.ndarray, width: int, 
 
 
 def test_a_real_mouse_drag_moves_the_target_and_the_arm_follows(screen):
+    # The pointer starts off the window (an earlier test may have left it where this window opens), so the drag
+    # below begins as a person's does: the pointer enters the window, then the button goes down.
+    screen.run("xdotool", "mousemove", str(SCREEN[0] - 1), str(SCREEN[1] - 1))
     proc = subprocess.Popen([sys.executable, "-c", DRIVER], env=screen.env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     with reaped(proc):
-        wid, _, _, width, height = screen.wait_for_window(proc)
-        time.sleep(1.0)
+        window = screen.wait_for_window(proc)
+        wid, _, _, width, height = window
+        screen.shot_until(window, _is_scene)  # the viewer draws, so it also takes the mouse
         model = drag_target_scene("lift").model
         home = model.body("mjteleop_drag_target").pos
         x, y = pixel_of(model, "frontview", home, width, height)
@@ -237,7 +257,7 @@ def test_a_real_mouse_drag_moves_the_target_and_the_arm_follows(screen):
             time.sleep(0.05)
         xdo("mouseup", "3")
         xdo("keyup", "ctrl")
-        time.sleep(2.0)  # the arm catches up
+        time.sleep(4.0)  # the arm catches up (a loaded machine runs the 20 Hz loop behind real time)
         xdo("key", "Return")  # toggle the gripper: closed
         time.sleep(0.5)
         screen.close(wid, proc)

@@ -220,3 +220,28 @@ ROBOSUITE = SideEnv(
     (("torch==2.13.0",), ("robosuite==1.5.2", "mujoco==3.9.0", "numpy==1.26.4"), *ROBOMIMIC_STEPS),
     ROBOMIMIC_STUBS,
 )
+
+
+def _all_pinned() -> list[SideEnv | PinnedFile]:
+    """Every side environment and pinned file this module defines."""
+    return [value for value in globals().values() if isinstance(value, (SideEnv, PinnedFile))]
+
+
+def build_all(workers: int = 3) -> None:
+    """Build every side environment and fetch every pinned file, a few at a time (CI's warm-up phase)."""
+    import time
+    from concurrent.futures import ThreadPoolExecutor
+
+    def build(item: SideEnv | PinnedFile) -> str:
+        start = time.monotonic()
+        item.python() if isinstance(item, SideEnv) else item.extracted()
+        name = item.name if isinstance(item, SideEnv) else f"{item.project}-{item.version}"
+        return f"side environment {name}: {time.monotonic() - start:.0f} s"
+
+    with ThreadPoolExecutor(workers) as pool:
+        for line in pool.map(build, _all_pinned()):
+            print(line, flush=True)
+
+
+if __name__ == "__main__":
+    build_all()

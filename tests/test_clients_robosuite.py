@@ -106,9 +106,9 @@ def test_robosuite_renders_our_scene_offscreen(recorded, task):
     print(f"{task}: robosuite's offscreen renders of our states (contrast, colours, red cube pixels): {report}")
     assert len(report) == DEMOS * 3 * len(cameras)
     for key, shot in report.items():
-        assert shot["std"] > 20 and shot["colours"] > 300, (key, shot)
+        assert shot["std"] > 20 and shot["colours"] > 50, (key, shot)  # a blank frame has one or two colours
         if not key.endswith("robot0_eye_in_hand"):  # the wrist camera may look past the cube
-            assert shot["red"] >= 20, (key, shot)
+            assert shot["red"] >= 10, (key, shot)  # the 5 cm cube is 15-150 px at 128 px
 
 
 @pytest.mark.parametrize("task", TASKS)

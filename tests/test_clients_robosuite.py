@@ -106,9 +106,9 @@ def test_robosuite_renders_our_scene_offscreen(recorded, task):
     print(f"{task}: robosuite's offscreen renders of our states (contrast, colours, red cube pixels): {report}")
     assert len(report) == DEMOS * 3 * len(cameras)
     for key, shot in report.items():
-        assert shot["std"] > 20 and shot["colours"] > 50, (key, shot)  # a blank frame has one or two colours
-        if not key.endswith("robot0_eye_in_hand"):  # the wrist camera may look past the cube
-            assert shot["red"] >= 10, (key, shot)  # the 5 cm cube is 15-150 px at 128 px
+        assert shot["std"] > 20, (key, shot)  # a blank or loading frame has no contrast
+        if not key.endswith("robot0_eye_in_hand"):  # the wrist camera may look at the table alone, close up
+            assert shot["colours"] > 50 and shot["red"] >= 10, (key, shot)  # the 5 cm cube is 15-150 px here
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -1,0 +1,246 @@
+"""robosuite 1.5.2's OSC_POSE controller and Panda gripper, in numpy on MuJoCo (no robosuite at run time).
+
+One action per control step: at the first physics substep the goal pose is set from the pose
+achieved then (in the frame of the arm's base site), and every substep the torques are recomputed
+from the state ``mj_step1`` just computed: task-space PD with the decoupled operational-space
+inertias, gravity and Coriolis from ``qfrc_bias``, a null-space pull toward robosuite's nominal
+posture, clipped to the actuators' ctrl range. The arithmetic follows robosuite's operation for
+operation (see /work/shared/reference/robosuite_osc.md), so torques agree to rounding.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from mjteleop.osc.opspace import nullspace_torques, opspace_matrices
+from mjteleop.osc.rotations import axisangle2quat, make_pose, orientation_error, pose_inv, quat2mat
+from mjteleop.sim.arm import Arm, name2id
+
+def _full_inertia(model: mujoco.MjModel, data: mujoco.MjData, out: np.ndarray) -> None:
+    """mj_fullM: the dense joint-space inertia (MuJoCo 4 takes data, MuJoCo 3 the sparse qM)."""
+    if hasattr(data, "qM"):
+        mujoco.mj_fullM(model, out, data.qM)
+    else:
+        mujoco.mj_fullM(model, data, out)
+
+
+# robosuite's Panda init_qpos (models/robots/manipulators/panda_robot.py): the null-space target of its playback.
+PANDA_INIT_QPOS = (0.0, np.pi / 16.0, 0.0, -np.pi / 2.0 - np.pi / 3.0, 0.0, np.pi - 0.2, np.pi / 4)
+PANDA_GRIPPER_SIGNS = (-1.0, 1.0)  # robosuite's PandaGripper.format_action: finger 1 closes down, finger 2 up
+
+
+@dataclass(frozen=True)
+class OSCConfig:
+    """robosuite's default Panda OSC_POSE (controllers/config/robots/default_panda.json) and GRIP gripper."""
+
+    kp: float = 150.0
+    damping_ratio: float = 1.0
+    input_max: float = 1.0
+    output_max: tuple[float, ...] = (0.05, 0.05, 0.05, 0.5, 0.5, 0.5)  # m and rad per unit action
+    uncouple_pos_ori: bool = True
+    nullspace_kp: float = 10.0
+    gripper_speed: float = 0.2  # of the stroke per action, from half open
+    gripper_signs: tuple[float, ...] = PANDA_GRIPPER_SIGNS
+
+
+class GripperRamp:
+    """robosuite's Panda gripper: g moves by +-speed*sign(u) per action from 0, ctrl = mid + half*g per actuator."""
+
+    def __init__(self, model: mujoco.MjModel, actuators: Sequence[int], config: OSCConfig) -> None:
+        self.ids = np.asarray(actuators, dtype=int)
+        signs = np.asarray(config.gripper_signs[: self.ids.size], dtype=float)
+        self._step = signs * config.gripper_speed
+        low, high = model.actuator_ctrlrange[self.ids, 0].copy(), model.actuator_ctrlrange[self.ids, 1].copy()
+        self._low, self._high = low, high
+        self._mid = 0.5 * (high + low)
+        self._half = 0.5 * (high - low)
+        self.g = np.zeros(self.ids.size)
+
+    def reset(self) -> None:
+        self.g = np.zeros(self.ids.size)
+
+    def update(self, command: float) -> None:
+        """One policy step of the ramp (robosuite's format_action)."""
+        self.g = np.clip(self.g + self._step * np.sign(np.array([command])), -1.0, 1.0)
+
+    def ctrl(self) -> np.ndarray:
+        """The gripper actuators' controls for the current ramp value (SimpleGripController, then the robot's clip)."""
+        return np.clip(self._mid + self._half * np.clip(self.g, -1.0, 1.0), self._low, self._high)
+
+
+class OSCController:
+    """Turns 7-D OSC_POSE delta actions (robosuite's meaning) into the arm's torques and the gripper's controls.
+
+    ``site`` is the end effector robosuite controls (its grip site), ``origin_site`` the arm's base
+    frame the deltas are read in (robosuite's ``robot0_right_center``). Arm joints are inferred
+    from the site (or named); their actuators must be torque motors, as robosuite's Panda has.
+    ``nullspace_qpos`` is the posture the null space is pulled toward (robosuite's Panda init_qpos).
+    Call :meth:`reset` with the ``data`` to drive, then :meth:`step` once per action.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        site: str = "gripper0_right_grip_site",
+        origin_site: str = "robot0_right_center",
+        *,
+        joints: Sequence[str] | None = None,
+        gripper: Sequence[str | int] = (),
+        config: OSCConfig = OSCConfig(),
+        nullspace_qpos: Sequence[float] = PANDA_INIT_QPOS,
+        control_dt: float = 0.05,
+    ) -> None:
+        self.model = model
+        self.config = config
+        gripper_ids = [g if isinstance(g, (int, np.integer)) else name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, g) for g in gripper]
+        self.arm = Arm.find(model, site, joints=list(joints) if joints is not None else None,
+                            gripper_actuator=gripper_ids[0] if gripper_ids else None, home_key=None)
+        self.site_id = name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+        self.origin_id = name2id(model, mujoco.mjtObj.mjOBJ_SITE, origin_site)
+        self.substeps = max(1, round(control_dt / model.opt.timestep))
+        self.q0 = np.array(nullspace_qpos, dtype=float)
+        if self.q0.shape != (self.arm.dof,):
+            raise ValueError(f"nullspace_qpos has {self.q0.size} values; the arm has {self.arm.dof} joints")
+        self.qpos_index = self.arm.qpos_adr
+        self.qvel_index = self.arm.dof_adr
+        self.actuators = self.arm.actuator_ids
+        self.ctrl_low = model.actuator_ctrlrange[self.actuators, 0].copy()
+        self.ctrl_high = model.actuator_ctrlrange[self.actuators, 1].copy()
+        self.gripper = GripperRamp(model, gripper_ids, config)
+        # robosuite's scale_action and gains, in its own arithmetic
+        out_max = np.array(config.output_max, dtype=float)
+        out_min = -out_max
+        in_max, in_min = np.full(6, config.input_max), np.full(6, -config.input_max)
+        self.input_min, self.input_max = in_min, in_max
+        self._scale = abs(out_max - out_min) / abs(in_max - in_min)
+        self._out_shift = (out_max + out_min) / 2.0
+        self._in_shift = (in_max + in_min) / 2.0
+        self.kp = np.ones(6) * config.kp
+        self.kd = 2 * np.sqrt(self.kp) * config.damping_ratio
+        nv = model.nv
+        self._jacp, self._jacr = np.zeros((3, nv)), np.zeros((3, nv))
+        self._full_mass = np.zeros((nv, nv))
+        self.goal_pos = np.zeros(3)  # in the origin frame
+        self.goal_ori = np.eye(3)
+        self.torques = np.zeros(self.arm.dof)  # the last unclipped arm torques
+        self._data: mujoco.MjData | None = None
+
+    # -- episode ---------------------------------------------------------------------------
+    def reset(self, data: mujoco.MjData) -> None:
+        """Bind to ``data``; gripper ramp back to 0 (half open), goal on the current pose."""
+        self._data = data
+        self.gripper.reset()
+        mujoco.mj_forward(self.model, data)
+        self._read(data)
+        origin_inv = pose_inv(make_pose(self.origin_pos, self.origin_ori))
+        self.goal_pos = self._world_to_origin(origin_inv, self.ref_pos)
+        self.goal_ori = origin_inv.dot(make_pose(self.ref_pos, self.ref_ori))[:3, :3]
+
+    def step(self, data: mujoco.MjData, action: np.ndarray) -> None:
+        """One control step: ``substeps`` x (mj_step1, goal at the first, torques and gripper into ctrl, mj_step2)."""
+        model = self.model
+        for i in range(self.substeps):
+            mujoco.mj_step1(model, data)
+            self._read(data)
+            if i == 0:
+                self._set_goal(action)
+            self._write(data, self._compute())
+            mujoco.mj_step2(model, data)
+
+    def substep0_torques(self, data: mujoco.MjData, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the first substep of :meth:`step` writes for ``action`` on the current state: the arm torques
+        unclipped and clipped to ctrlrange (mj_step1 runs, the goal and gripper ramp are set; no mj_step2)."""
+        mujoco.mj_step1(self.model, data)
+        self._read(data)
+        self._set_goal(action)
+        torques = self._compute()
+        return torques.copy(), np.clip(torques, self.ctrl_low, self.ctrl_high)
+
+    def snapshot(self) -> tuple:
+        """The goal and the gripper ramp: all a later step depends on beyond the physics state (rewind)."""
+        return self.goal_pos.copy(), self.goal_ori.copy(), self.gripper.g.copy()
+
+    def restore(self, state: tuple) -> None:
+        """Go back to a :meth:`snapshot` (after the physics state was restored)."""
+        goal_pos, goal_ori, g = state
+        self.goal_pos, self.goal_ori, self.gripper.g = goal_pos.copy(), goal_ori.copy(), g.copy()
+
+    def goal_world(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The goal position and rotation matrix in the world frame (for markers and the workspace box)."""
+        origin_pos, origin_ori = data.site_xpos[self.origin_id], data.site_xmat[self.origin_id].reshape(3, 3)
+        return origin_pos + origin_ori @ self.goal_pos, origin_ori @ self.goal_ori
+
+    def origin_rotation(self, data: mujoco.MjData) -> np.ndarray:
+        """The base frame's rotation (base to world) that action deltas are read in."""
+        return data.site_xmat[self.origin_id].reshape(3, 3).copy()
+
+    # -- robosuite's steps -----------------------------------------------------------------
+    def _read(self, data: mujoco.MjData) -> None:
+        """robosuite's Controller.update and update_origin on the state mj_step1 left."""
+        model, jacp, jacr = self.model, self._jacp, self._jacr
+        self.origin_pos = np.array(data.site_xpos[self.origin_id])
+        self.origin_ori = np.array(data.site_xmat[self.origin_id].reshape([3, 3]))
+        self.ref_pos = np.array(data.site_xpos[self.site_id])
+        self.ref_ori = np.array(data.site_xmat[self.site_id].reshape([3, 3]))
+        mujoco.mj_jacSite(model, data, jacp, jacr, self.site_id)
+        self.ref_pos_vel = np.dot(jacp, data.qvel)
+        self.ref_ori_vel = np.dot(jacr, data.qvel)
+        self.jac_pos = np.array(jacp[:, self.qvel_index])
+        self.jac_ori = np.array(jacr[:, self.qvel_index])
+        self.jac_full = np.vstack([self.jac_pos, self.jac_ori])
+        mujoco.mj_jacSite(model, data, jacp, jacr, self.origin_id)
+        self.base_pos_vel = np.dot(jacp, data.qvel)
+        self.base_ori_vel = np.dot(jacr, data.qvel)
+        self.joint_pos = np.array(data.qpos[self.qpos_index])
+        self.joint_vel = np.array(data.qvel[self.qvel_index])
+        _full_inertia(model, data, self._full_mass)
+        self.mass = self._full_mass[self.qvel_index, :][:, self.qvel_index]
+        self.bias = data.qfrc_bias[self.qvel_index]
+
+    def _set_goal(self, action: np.ndarray) -> None:
+        """OperationalSpaceController.set_goal (delta, base frame, "achieved") and the gripper's format_action."""
+        action = np.asarray(action, dtype=float)
+        delta = np.clip(action[:6], self.input_min, self.input_max)
+        scaled = (delta - self._in_shift) * self._scale + self._out_shift
+        origin_inv = pose_inv(make_pose(self.origin_pos, self.origin_ori))
+        self.goal_pos = self._world_to_origin(origin_inv, self.ref_pos) + scaled[0:3]
+        rotation = quat2mat(axisangle2quat(scaled[3:6]))
+        self.goal_ori = np.dot(rotation, origin_inv.dot(make_pose(self.ref_pos, self.ref_ori))[:3, :3])
+        if self.gripper.ids.size and action.size > 6:
+            self.gripper.update(float(action[6]))
+
+    @staticmethod
+    def _world_to_origin(origin_inv: np.ndarray, vec: np.ndarray) -> np.ndarray:
+        world = np.eye(4)
+        world[:3, 3] = vec
+        return origin_inv.dot(world)[:3, 3]
+
+    def _compute(self) -> np.ndarray:
+        """OperationalSpaceController.run_controller: the arm torques, unclipped."""
+        kp, kd = self.kp, self.kd
+        desired_pos = self.origin_pos + np.dot(self.origin_ori, self.goal_pos)
+        desired_ori = np.dot(self.origin_ori, self.goal_ori)
+        ori_error = orientation_error(desired_ori, self.ref_ori)
+        position_error = desired_pos - self.ref_pos
+        vel_pos_error = -(self.ref_pos_vel - self.base_pos_vel)
+        force = np.multiply(position_error, kp[0:3]) + np.multiply(vel_pos_error, kd[0:3])
+        vel_ori_error = -(self.ref_ori_vel - self.base_ori_vel)
+        torque = np.multiply(ori_error, kp[3:6]) + np.multiply(vel_ori_error, kd[3:6])
+        lambda_full, lambda_pos, lambda_ori, nullspace = opspace_matrices(self.mass, self.jac_full, self.jac_pos, self.jac_ori)
+        if self.config.uncouple_pos_ori:
+            wrench = np.concatenate([np.dot(lambda_pos, force), np.dot(lambda_ori, torque)])
+        else:
+            wrench = np.dot(lambda_full, np.concatenate([force, torque]))
+        torques = np.dot(self.jac_full.T, wrench) + self.bias
+        torques += nullspace_torques(self.mass, nullspace, self.q0, self.joint_pos, self.joint_vel, self.config.nullspace_kp)
+        self.torques = torques
+        return torques
+
+    def _write(self, data: mujoco.MjData, torques: np.ndarray) -> None:
+        data.ctrl[self.actuators] = np.clip(torques, self.ctrl_low, self.ctrl_high)
+        if self.gripper.ids.size:
+            data.ctrl[self.gripper.ids] = self.gripper.ctrl()

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from mjteleop.errors import MjteleopError
     from mjteleop.ik.pose_target import Leash, Workspace
     from mjteleop.ik.solver import IKSettings
+    from mjteleop.osc import OSCConfig, OSCController
     from mjteleop.sim.actuation import PDGains
 
 _EXPORTS = {
@@ -31,10 +32,13 @@ _EXPORTS = {
     "Workspace": "mjteleop.ik.pose_target",
     "Leash": "mjteleop.ik.pose_target",
     "IKSettings": "mjteleop.ik.solver",
+    "OSCController": "mjteleop.osc",
+    "OSCConfig": "mjteleop.osc",
     "PDGains": "mjteleop.sim.actuation",
 }
 
-__all__ = ["Command", "Event", "IKSettings", "Leash", "MjteleopError", "PDGains", "TeleopController", "Workspace", "make_device"]
+__all__ = ["Command", "Event", "IKSettings", "Leash", "MjteleopError", "OSCConfig", "OSCController", "PDGains", "TeleopController",
+           "Workspace", "make_device"]
 
 
 def __getattr__(name: str) -> Any:

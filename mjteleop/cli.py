@@ -89,9 +89,9 @@ def _task_command(args: argparse.Namespace) -> int:
 
         if scene is not None:
             raise UsageError("--device mouse drives the bundled panda only; drop --robot/--robot-xml")
-        env = TeleopEnv(args.task, scene=drag_target_scene(args.task))
+        env = TeleopEnv(args.task, scene=drag_target_scene(args.task), controller=args.controller)
     else:
-        env = TeleopEnv(args.task, robot=robot, scene=scene)
+        env = TeleopEnv(args.task, robot=robot, scene=scene, controller=args.controller)
     if not env.controller.gripper_ids:
         if not args.allow_no_gripper:
             raise UsageError(
@@ -295,6 +295,9 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--robot-yaw", default=0.0, type=float, metavar="DEG", help="turn the robot about the vertical")
     p.add_argument("--home-qpos", default=None, type=_floats(), metavar="Q1,Q2,...",
                    help="the arm's home joints (default: the robot's home keyframe, else one found by IK)")
+    p.add_argument("--controller", default="ik", choices=("ik", "osc"),
+                   help="what turns actions into arm torques: ik (mink IK + joint PD, any arm; default) or osc "
+                        "(robosuite's OSC_POSE: actions mean what they mean in robosuite)")
     p.add_argument("--out", default=None, metavar="FILE.hdf5", help="record demonstrations (robosuite/robomimic HDF5); appends to an existing file")
     p.add_argument("--keep-failed", action="store_true", help="also keep episodes that did not succeed")
     p.add_argument("--review", action="store_true",
@@ -354,8 +357,10 @@ def _replay_command(args: argparse.Namespace) -> int:
     if problems:
         more = f" (and {len(problems) - 1} more: mjteleop info {args.file} --check)" if len(problems) > 1 else ""
         raise MjteleopError(problems[0] + more)
+    if args.controller is not None and args.mode != "actions":
+        raise UsageError("--controller picks what re-runs the actions: use it with --mode actions")
     replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera, overlay=args.overlay,
-                        assets=args.assets)
+                        assets=args.assets, controller=args.controller)
     try:
         results = replayer.run(args.demo)
     finally:
@@ -438,6 +443,9 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--assets", default=None, metavar="DIR",
                    help="where the meshes and textures of a file recorded elsewhere are, e.g. robosuite/models/assets "
                         "(default: an installed robosuite's)")
+    p.add_argument("--controller", default=None, choices=("ik", "osc"),
+                   help="--mode actions: the controller to re-run the actions through (default: the one that recorded "
+                        "the file; osc replays robosuite-recorded files' OSC_POSE actions)")
     p = commands.add_parser("info", help="table of the demonstrations in a file")
     p.set_defaults(func=_info_command)
     p.add_argument("file", metavar="FILE.hdf5")

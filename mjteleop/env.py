@@ -1,4 +1,4 @@
-"""A task scene driven through the IK teleop engine: robosuite-style reset/step at the control rate."""
+"""A task scene driven by 7-D delta actions through the IK teleop engine or robosuite's OSC: reset/step at the control rate."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ from mjteleop.command import Command
 from mjteleop.controller import TeleopController
 from mjteleop.ik.pose_target import Leash, Workspace
 from mjteleop.ik.solver import IKSettings
-from mjteleop.sim.actuation import JointDriver
+from mjteleop.osc import PANDA_INIT_QPOS, OSCController
+from mjteleop.sim.actuation import JointDriver, TorqueDriver
 from mjteleop.sim.arm import actuator_joints
 from mjteleop.sim.bundled import bundled_scene
 from mjteleop.sim.robot import PANDA, Robot
@@ -25,6 +26,8 @@ ACTION_DIM = 7  # dx, dy, dz, drx, dry, drz, gripper
 TABLE_WORKSPACE = Workspace(lower=np.array([-0.45, -0.45, 0.81]), upper=np.array([0.45, 0.45, 1.45]))
 TABLE_OBSTACLES = ("table_collision",)
 EEF_BODY = "robot0_right_hand"  # robosuite's robot0_eef_quat is this body's orientation
+OSC_ORIGIN_SITE = "robot0_right_center"  # robosuite's base frame of OSC_POSE deltas, on the Panda's link0
+CONTROLLERS = ("ik", "osc")  # mink IK + joint PD (any arm), robosuite's OSC_POSE (its action meaning)
 
 
 STATE_INTEGRATION = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -43,12 +46,20 @@ class UnknownTaskError(MjteleopError):
     """The task name is not one of :data:`mjteleop.tasks.TASKS`."""
 
 
+class ControllerError(MjteleopError):
+    """The controller name is not one of :data:`CONTROLLERS`, or the robot cannot be driven by it."""
+
+
 class TeleopEnv:
     """Lift or Stack with the bundled Panda (or another robot), stepped by 7-D delta actions.
 
     ``step(action)`` takes robosuite's OSC_POSE delta layout: a base-frame twist in [-1, 1]^6
     (1 = 0.05 m / 0.5 rad per step) and a gripper value in [-1, 1] (-1 open, +1 closed).
     Observations are one dict of arrays with robosuite's key names, updated in place.
+    ``controller="ik"`` moves a pose target by the twist and drives the arm there with mink IK and a
+    joint PD; ``controller="osc"`` is robosuite 1.5.2's OSC_POSE (:mod:`mjteleop.osc`): an action
+    moves the arm as far as it moves robosuite's, and each episode starts as robosuite's playback
+    starts it (controls and solver warm start zeroed, [time, qpos, qvel] set, mj_forward).
     """
 
     def __init__(
@@ -59,9 +70,13 @@ class TeleopEnv:
         control_hz: float = CONTROL_HZ,
         ik_settings: IKSettings = IKSettings(),
         leash: Leash = Leash(),
+        controller: str = "ik",
     ) -> None:
         if task not in TASKS:
             raise UnknownTaskError(f"unknown task {task!r}; choose one of: {', '.join(TASKS)}")
+        if controller not in CONTROLLERS:
+            raise ControllerError(f"unknown controller {controller!r}; choose one of: {', '.join(CONTROLLERS)}")
+        self.controller_name = controller
         task_cls = TASKS[task]
         self.scene = scene if scene is not None else bundled_scene(task_cls.scene)
         self.model, self.data = self.scene.model, self.scene.data
@@ -84,6 +99,7 @@ class TeleopEnv:
         self.arm = self.controller.arm
         self.ik = self.controller.ik
         self.substeps = self.controller.substeps
+        self.osc = self._osc(robot) if controller == "osc" else None
         self.task: Task = task_cls(self.model, self.arm, self.controller.gripper_ids)
         self.home_key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, "home")
         self._command = Command()
@@ -114,13 +130,46 @@ class TeleopEnv:
             data.qpos[self.arm.qpos_adr] = self.arm.home_qpos
         self.task.place(data, params)
         self.controller.reset(data, gripper=-1.0)
+        if self.osc is not None:  # robosuite's playback start, so its --use-actions starts where we did
+            self.set_robosuite_state(self.robosuite_state())
         self.params = params
         self.steps = 0
         self._observe()
         return self.obs
 
+    def robosuite_state(self) -> np.ndarray:
+        """The physics state as robosuite flattens it: [time, qpos, qvel]."""
+        model, data = self.model, self.data
+        return np.concatenate(([data.time], data.qpos, data.qvel))
+
+    def set_robosuite_state(self, state: np.ndarray) -> dict[str, np.ndarray]:
+        """Set physics to a robosuite flattened state [time, qpos, qvel] the way its playback does
+        (mj_resetData: ctrl, act and the solver's warm start zeroed; then the state; mj_forward);
+        the OSC's gripper ramp restarts at half open."""
+        model, data = self.model, self.data
+        state = np.asarray(state, dtype=float)
+        if state.shape != (1 + model.nq + model.nv,):
+            raise ValueError(f"a flattened state of this model has {1 + model.nq + model.nv} values, not {state.size}")
+        mujoco.mj_resetData(model, data)
+        data.time = state[0]
+        data.qpos[:] = state[1 : 1 + model.nq]
+        data.qvel[:] = state[1 + model.nq :]
+        mujoco.mj_forward(model, data)
+        if self.osc is not None:
+            self.osc.reset(data)
+            self._follow_goal()
+        self._observe()
+        return self.obs
+
     def step(self, action: np.ndarray) -> dict[str, np.ndarray]:
         """Advance one control step by a 7-D delta action."""
+        if self.osc is not None:
+            self.osc.step(self.data, action)
+            mujoco.mj_kinematics(self.model, self.data)  # observations of the state reached, as in IK mode
+            self._follow_goal()
+            self.steps += 1
+            self._observe()
+            return self.obs
         command = self._command
         command.twist[:] = action[:6]
         command.gripper = float(action[6])
@@ -134,15 +183,96 @@ class TeleopEnv:
         the controller's IK and driver state, the step count (for rewind)."""
         physics = np.empty(self._state_size)
         mujoco.mj_getState(self.model, self.data, physics, STATE_INTEGRATION)
-        return EnvSnapshot(physics, self.controller.snapshot(), self.steps)
+        osc = self.osc.snapshot() if self.osc is not None else None
+        return EnvSnapshot(physics, (self.controller.snapshot(), osc), self.steps)
 
     def restore(self, snapshot: EnvSnapshot) -> dict[str, np.ndarray]:
         """Go back to a :meth:`snapshot` of this episode; continuing from there is bit-exact."""
         mujoco.mj_setState(self.model, self.data, snapshot.physics, STATE_INTEGRATION)
-        self.controller.restore(self.data, snapshot.controller)
+        teleop, osc = snapshot.controller
+        self.controller.restore(self.data, teleop)
+        if self.osc is not None:
+            self.osc.restore(osc)
+            self._follow_goal()
         self.steps = snapshot.steps
         self._observe()
         return self.obs
+
+    def command_action(self, command: Command, out: np.ndarray) -> np.ndarray:
+        """The 7-D action a device command asks for, into ``out``: what a session steps and records.
+
+        IK mode: the twist, or for an absolute target the delta that brings the IK target there.
+        OSC mode, as robosuite's device loop: the twist clipped to [-1, 1]; an absolute target
+        gives the delta toward it from the grip site (robosuite's 0.05 m / 0.5 rad per unit, each
+        part scaled down to fit); either way the goal is kept in the workspace box.
+        """
+        if self.osc is None:
+            if command.target is None:
+                out[:6] = command.twist
+            else:
+                self.ik.target.twist_toward(command.target[:3], command.target[3:], out)
+        else:
+            if command.target is None:
+                np.clip(command.twist, -1.0, 1.0, out=out[:6])
+            else:
+                self._delta_toward(command.target, out)
+            self._keep_goal_in_workspace(out)
+        out[6] = command.gripper
+        return out
+
+    def _osc(self, robot: Robot) -> OSCController:
+        """robosuite's OSC_POSE on this scene's arm (robosuite's Panda: its nominal posture in the null space)."""
+        model = self.model
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, OSC_ORIGIN_SITE) < 0:
+            raise ControllerError(f"--controller osc needs robosuite's base site {OSC_ORIGIN_SITE!r}, which "
+                                  f"{robot.name}'s scene has not: use --controller ik")
+        if self.controller.driver_type is not TorqueDriver:
+            raise ControllerError(f"--controller osc drives torque motors (robosuite's Panda); {robot.name}'s arm has "
+                                  "position servos: use --controller ik")
+        posture = PANDA_INIT_QPOS if self.arm.dof == len(PANDA_INIT_QPOS) and robot.name == "panda" else self.arm.home_qpos
+        return OSCController(model, robot.tcp_site, OSC_ORIGIN_SITE, joints=[model.joint(j).name for j in self.arm.joint_ids],
+                             gripper=self.controller.gripper_ids, nullspace_qpos=posture, control_dt=self.control_dt)
+
+    def _follow_goal(self) -> None:
+        """Show the OSC's goal as the pose target (markers, HUD, rumble): at the leash when it is out of reach."""
+        target, data = self.ik.target, self.data
+        position, rotation = self.osc.goal_world(data)
+        target.position[:] = position
+        mujoco.mju_mat2Quat(target.quat, rotation.reshape(9))
+        offset = position - data.site_xpos[self.osc.site_id]
+        target.at_leash = float(offset @ offset) > target.leash.distance ** 2
+
+    def _delta_toward(self, pose: np.ndarray, out: np.ndarray) -> None:
+        """OSC action toward an absolute world pose (xyz + wxyz) from the grip site, each part at most 1."""
+        data, osc = self.data, self.osc
+        base = osc.origin_rotation(data)
+        scale = np.asarray(osc.config.output_max)
+        out[:3] = base.T @ (pose[:3] - data.site_xpos[osc.site_id])
+        current, goal, inverse, turn = np.zeros(4), np.array(pose[3:7], dtype=float), np.zeros(4), np.zeros(4)
+        mujoco.mju_mat2Quat(current, data.site_xmat[osc.site_id])
+        mujoco.mju_normalize4(goal)
+        mujoco.mju_negQuat(inverse, current)
+        mujoco.mju_mulQuat(turn, goal, inverse)
+        rotvec = np.zeros(3)
+        mujoco.mju_quat2Vel(rotvec, turn, 1.0)  # world-frame rotation vector
+        out[3:6] = base.T @ rotvec
+        out[:6] /= scale
+        for part in (out[:3], out[3:6]):
+            peak = np.abs(part).max()
+            if peak > 1.0:
+                part /= peak
+
+    def _keep_goal_in_workspace(self, out: np.ndarray) -> None:
+        """Shorten the translation so the goal it sets stays in the workspace box (a start outside it may stay)."""
+        data, osc = self.data, self.osc
+        box = self.ik.target.workspace
+        base = osc.origin_rotation(data)
+        scale = osc.config.output_max[0]
+        tcp = data.site_xpos[osc.site_id]
+        goal = tcp + base @ (out[:3] * scale)
+        inside = np.clip(goal, np.minimum(box.lower, tcp), np.maximum(box.upper, tcp))
+        if not np.array_equal(inside, goal):
+            out[:3] = base.T @ (inside - tcp) / scale
 
     @property
     def driver(self) -> JointDriver:

@@ -185,11 +185,7 @@ class Session:
                 status.step, status.success = env.steps, held > 0
                 status.note, note_time = f"rewound to {env.steps * env.control_dt:.1f} s", time.monotonic()
             elif not status.paused:
-                if command.target is None:
-                    action[:6] = command.twist
-                else:  # absolute target: step (and record) the delta that brings the IK target there
-                    env.ik.target.twist_toward(command.target[:3], command.target[3:], action)
-                action[6] = command.gripper
+                env.command_action(command, action)  # absolute targets become the delta that brings the arm there
                 if self.recorder is not None:
                     self.recorder.record(action)
                 obs = env.step(action)

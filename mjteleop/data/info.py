@@ -11,6 +11,8 @@ from mjteleop.data.layout import (
     demo_names,
     open_file,
     read_json_attr,
+    read_settings,
+    recorded_controller,
 )
 
 COLUMNS = ("demo", "steps", "success", "duration", "task", "device", "seed", "mujoco", "mjteleop")
@@ -49,9 +51,10 @@ def info_table(path: str | Path) -> str:
             successes += f" of {len(recorded)} with a success flag"
         created = f"{attr_text(data.attrs.get('date', '?'))} {attr_text(data.attrs.get('time', ''))}".strip()
         version = attr_text(data.attrs.get("repository_version", "?"))
+        made_by = recorded_controller(read_settings(f)) if DATA in f else None
         summary = (
             f"{path}: {len(rows)} demos ({successes}), {total} steps, task {task}, "
-            f"created {created} by version {version}"
+            f"created {created} by version {version}, actions by controller {made_by or 'not recorded'}"
         )
     widths = [max([len(column), *(len(row[i]) for row in rows)]) for i, column in enumerate(COLUMNS)]
     lines = [summary, "  ".join(c.ljust(w) for c, w in zip(COLUMNS, widths, strict=True)).rstrip()]

@@ -279,6 +279,19 @@ def read_settings(f: h5py.File) -> dict[str, Any] | None:
     return None
 
 
+def recorded_controller(settings: dict[str, Any] | None) -> str | None:
+    """"ik" or "osc": the controller that made a file's actions, from its mjteleop settings (None: not mjteleop's).
+
+    Files from before the OSC controller existed were all made by the IK.
+    """
+    if settings is None:
+        return None
+    controller = settings.get("controller")
+    if isinstance(controller, dict) and controller.get("name") in ("ik", "osc"):
+        return str(controller["name"])
+    return "ik"
+
+
 # -- writing ----------------------------------------------------------------------------------
 @dataclass
 class Header:

@@ -72,14 +72,7 @@ def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 8
     """
     task = next(key for key, cls in TASKS.items() if type(env.task) is cls)
     control_freq = 1.0 / env.control_dt
-    controller = {
-        "type": "MJTELEOP_IK_DELTA",  # mink differential IK toward a pose moved by OSC_POSE-style deltas
-        "control_delta": True,
-        "input_max": 1,
-        "input_min": -1,
-        "output_max": [MAX_STEP_TRANSLATION] * 3 + [MAX_STEP_ROTATION] * 3,
-        "output_min": [-MAX_STEP_TRANSLATION] * 3 + [-MAX_STEP_ROTATION] * 3,
-    }
+    controller = _controller_settings(env)
     settings = {  # what replay needs to rebuild the same controller
         "task": task,
         "robot": asdict(env.robot),
@@ -91,6 +84,33 @@ def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 8
     env_args = robosuite_env.env_args(env.task.name, control_freq, env.task.horizon, camera_kwargs(cameras, image_size))
     return Header(env.task.name, robosuite_env.env_info(env.task.name), env_args, settings, package_version(),
                   check_convention(image_convention))
+
+
+def _controller_settings(env: TeleopEnv) -> dict[str, Any]:
+    """Which controller made the actions ("name": "ik" or "osc") and what its actions mean."""
+    limits = {
+        "input_max": 1,
+        "input_min": -1,
+        "output_max": [MAX_STEP_TRANSLATION] * 3 + [MAX_STEP_ROTATION] * 3,
+        "output_min": [-MAX_STEP_TRANSLATION] * 3 + [-MAX_STEP_ROTATION] * 3,
+    }
+    if env.osc is None:  # mink differential IK toward a pose moved by OSC_POSE-style deltas
+        return {"name": "ik", "type": "MJTELEOP_IK_DELTA", "control_delta": True, **limits}
+    config = env.osc.config
+    return {
+        "name": "osc",
+        "type": "OSC_POSE",  # robosuite 1.5.2's, re-implemented in mjteleop.osc
+        "input_type": "delta",
+        "input_ref_frame": "base",
+        **limits,
+        "kp": config.kp,
+        "damping_ratio": config.damping_ratio,
+        "impedance_mode": "fixed",
+        "uncouple_pos_ori": config.uncouple_pos_ori,
+        "nullspace_kp": config.nullspace_kp,
+        "nullspace_qpos": env.osc.q0.tolist(),
+        "gripper": {"type": "GRIP", "speed": config.gripper_speed},
+    }
 
 
 class _EpisodeBuffer:

@@ -1,8 +1,10 @@
 """Replays recorded demonstrations from their states or their actions, in a window, a video or headless.
 
 ``actions`` rebuilds the environment from the demo's ``model_file`` and task parameters, resets it
-to the recorded first state and re-runs the actions through the same IK and physics: on the same
-MuJoCo version every recorded state is reproduced bit for bit. ``states`` sets each recorded
+to the recorded first state and re-runs the actions through the same controller (the file's, or
+``controller``) and physics: on the same MuJoCo version every recorded state is reproduced bit for
+bit. Files recorded by robosuite replay their OSC_POSE actions with ``controller="osc"`` from their
+first state, set as robosuite's playback sets it. ``states`` sets each recorded
 physics state in turn (robosuite's playback). Both report the largest state difference seen.
 """
 
@@ -29,9 +31,10 @@ from mjteleop.data.layout import (
     read_demo,
     read_json_attr,
     read_settings,
+    recorded_controller,
 )
 from mjteleop.display.video import VideoWriter
-from mjteleop.env import TeleopEnv
+from mjteleop.env import CONTROLLERS, TeleopEnv
 from mjteleop.errors import MjteleopError
 from mjteleop.ik.pose_target import Leash
 from mjteleop.ik.solver import IKSettings
@@ -121,9 +124,13 @@ class Replayer:
     """Replays the demonstrations of one file (opened read-only: replay never changes it)."""
 
     def __init__(self, path: str | Path, mode: str = "actions", render: str = "none", video: str | Path | None = None,
-                 camera: str | None = None, overlay: bool = False, assets: str | Path | None = None) -> None:
+                 camera: str | None = None, overlay: bool = False, assets: str | Path | None = None,
+                 controller: str | None = None) -> None:
         if mode not in MODES:
             raise DataError(f"unknown replay mode {mode!r}; choose one of: {', '.join(MODES)}")
+        if controller is not None and controller not in CONTROLLERS:
+            raise DataError(f"unknown controller {controller!r}; choose one of: {', '.join(CONTROLLERS)}")
+        self.controller = controller  # None: the one that recorded the file
         self.path = Path(path)
         self.mode = mode
         self.render = render
@@ -168,8 +175,7 @@ class Replayer:
         demo = read_demo(self.file, name, assets=self.assets)
         start = time.perf_counter()
         if self.mode == "actions":
-            env = rebuild_env(controller_settings(self.file, demo), demo.scene, f"{self.path}: {DATA}/{name}")
-            env.reset_to(demo.task_params or {})
+            env = self._action_env(demo, f"{self.path}: {DATA}/{name}")
             model, data = env.model, env.data
             step: Callable[[int], None] = lambda i: env.step(demo.actions[i])
         else:
@@ -186,6 +192,17 @@ class Replayer:
             for screen in screens:
                 screen.close()
         return ReplayResult(name, steps, divergence, time.perf_counter() - start), model, tape, success
+
+    def _action_env(self, demo: Demo, where: str) -> TeleopEnv:
+        """The environment that re-runs ``demo``'s actions, reset to its first state."""
+        settings = read_settings(self.file)
+        if settings is None and self.controller == "osc":  # robosuite's file: its actions are OSC_POSE deltas
+            env = foreign_env(self.file, demo, where)
+            env.set_robosuite_state(demo.states[0])
+            return env
+        env = rebuild_env(controller_settings(self.file, demo), demo.scene, where, self.controller)
+        env.reset_to(demo.task_params or {})
+        return env
 
     def _screens(self, model: mujoco.MjModel, name: str, steps: int, success: list[bool]) -> list[Screen]:
         screens: list[Screen] = []
@@ -249,13 +266,23 @@ def controller_settings(f: h5py.File, demo: Demo) -> dict:
     if settings is None or demo.task_params is None:
         raise DataError(
             f"{f.filename}: {DATA}/{demo.name} was not recorded by mjteleop (no controller settings or task_params); "
-            "only --mode states can replay it"
+            "replay it with --mode states, or its OSC_POSE actions with --mode actions --controller osc"
         )
     return settings
 
 
-def rebuild_env(settings: dict, scene: Scene, where: str) -> TeleopEnv:
-    """The recording environment on a demo's own scene (core_api's replay recipe), not yet reset."""
+def foreign_env(f: h5py.File, demo: Demo, where: str) -> TeleopEnv:
+    """Our OSC environment on the scene of a demo another tool (robosuite) recorded, not yet reset."""
+    task = str(read_json_attr(f, "env_info").get("env_name", "")).lower()
+    try:
+        return TeleopEnv(task, scene=demo.scene, controller="osc")
+    except MjteleopError as exc:
+        raise DataError(f"{where}: cannot replay its actions here ({exc})") from exc
+
+
+def rebuild_env(settings: dict, scene: Scene, where: str, controller: str | None = None) -> TeleopEnv:
+    """The recording environment on a demo's own scene (core_api's replay recipe), not yet reset;
+    ``controller`` overrides the one that recorded it."""
     try:
         robot = dict(settings["robot"])
         for key in ("velocity_limits", "joints"):
@@ -268,6 +295,7 @@ def rebuild_env(settings: dict, scene: Scene, where: str) -> TeleopEnv:
             control_hz=float(settings["control_freq"]),
             ik_settings=IKSettings(**settings["ik_settings"]),
             leash=Leash(**settings["leash"]),
+            controller=controller or recorded_controller(settings) or "ik",
         )
     except MjteleopError as exc:
         raise DataError(f"{where}: cannot rebuild the environment ({exc})") from exc

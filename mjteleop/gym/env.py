@@ -43,6 +43,7 @@ class TeleopGymEnv(gymnasium.Env):
     recorded low-dim keys (robosuite's names), plus ``<camera>_image`` for each of ``cameras``.
     The reward is the recorded shaped reward; an episode terminates once success has held for
     ``STEPS_AFTER_SUCCESS`` more steps (like the collector) and is truncated at the horizon.
+    ``controller="osc"`` steps robosuite's OSC_POSE instead of the IK (see :class:`TeleopEnv`).
     ``reset(seed=s)`` draws the same task parameters as ``TeleopEnv.reset(s)`` and a recorded
     episode with seed ``s``; ``options={"task_params": {...}}`` resets to given parameters.
     """
@@ -59,6 +60,7 @@ class TeleopGymEnv(gymnasium.Env):
         robot_xml: str | Path | None = None,
         ee_site: str | None = None,
         render_camera: str | None = None,
+        controller: str = "ik",
         **robot_options: Any,
     ) -> None:
         if render_mode is not None and render_mode not in RENDER_MODES:
@@ -66,7 +68,7 @@ class TeleopGymEnv(gymnasium.Env):
         options = RobotOptions(robot=robot, robot_xml=None if robot_xml is None else str(robot_xml), ee_site=ee_site,
                                **robot_options)  # ee_body, gripper_xml, robot_pos, ... as the CLI's flags
         scene, robot_spec, _ = task_scene(task, options)
-        self.teleop = TeleopEnv(task, robot=robot_spec, scene=scene)
+        self.teleop = TeleopEnv(task, robot=robot_spec, scene=scene, controller=controller)
         self.render_mode = render_mode
         self.render_camera = render_camera
         self.cameras = tuple(cameras)

@@ -51,10 +51,19 @@ def quat2mat(quat: np.ndarray) -> np.ndarray:
 
 
 def orientation_error(desired: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """robosuite's orientation error: half the sum of the column cross products current_i x desired_i."""
-    return 0.5 * (
-        np.cross(current[:, 0], desired[:, 0]) + np.cross(current[:, 1], desired[:, 1]) + np.cross(current[:, 2], desired[:, 2])
-    )
+    """robosuite's orientation error: half the sum of the column cross products current_i x desired_i.
+
+    Written out in scalars (numpy's cross costs more than the rest of a substep); the products
+    and sums are the ones np.cross forms, in its order.
+    """
+    c, d = current.tolist(), desired.tolist()
+    total = [0.0, 0.0, 0.0]
+    for i in range(3):
+        a0, a1, a2 = c[0][i], c[1][i], c[2][i]
+        b0, b1, b2 = d[0][i], d[1][i], d[2][i]
+        cross = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
+        total = [t + x for t, x in zip(total, cross)] if i else list(cross)
+    return 0.5 * np.array(total)
 
 
 def make_pose(position: np.ndarray, rotation: np.ndarray) -> np.ndarray:

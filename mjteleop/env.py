@@ -142,10 +142,13 @@ class TeleopEnv:
         model, data = self.model, self.data
         return np.concatenate(([data.time], data.qpos, data.qvel))
 
-    def set_robosuite_state(self, state: np.ndarray) -> dict[str, np.ndarray]:
+    def set_robosuite_state(self, state: np.ndarray, new_episode: bool = True) -> dict[str, np.ndarray]:
         """Set physics to a robosuite flattened state [time, qpos, qvel] the way its playback does
-        (mj_resetData: ctrl, act and the solver's warm start zeroed; then the state; mj_forward);
-        the OSC's gripper ramp restarts at half open."""
+        (mj_resetData: ctrl, act and the solver's warm start zeroed; then the state; mj_forward).
+
+        ``new_episode``: the OSC starts an episode here (gripper ramp at half open, the first action
+        as robosuite's freshly built controller takes it); False keeps the controller's state going,
+        as robosuite's does when a state is set in the middle of an episode."""
         model, data = self.model, self.data
         state = np.asarray(state, dtype=float)
         if state.shape != (1 + model.nq + model.nv,):
@@ -156,7 +159,8 @@ class TeleopEnv:
         data.qvel[:] = state[1 + model.nq :]
         mujoco.mj_forward(model, data)
         if self.osc is not None:
-            self.osc.reset(data)
+            if new_episode:
+                self.osc.reset(data)
             self._follow_goal()
         self._observe()
         return self.obs

@@ -128,17 +128,33 @@ class OSCController:
         self.goal_ori = np.eye(3)
         self.torques = np.zeros(self.arm.dof)  # the last unclipped arm torques
         self._data: mujoco.MjData | None = None
+        self._scratch: mujoco.MjData | None = None
+        self._built: dict[str, np.ndarray] = {}
+        self._first = False
 
     # -- episode ---------------------------------------------------------------------------
     def reset(self, data: mujoco.MjData) -> None:
-        """Bind to ``data``; gripper ramp back to 0 (half open), goal on the current pose."""
+        """Start an episode on ``data`` as robosuite's playback (and collector) start one.
+
+        The gripper ramp goes back to 0 (half open). robosuite builds its controller at the nominal
+        posture (a deterministic reset: the model's qpos0 with the arm at ``nullspace_qpos``, at
+        rest) and its first update is skipped, so the first substep of the first action reads
+        the arm's pose, Jacobians, joints and inertia from there, not from the episode's start
+        state (only the base frame and qfrc_bias are read live). This does the same.
+        """
         self._data = data
         self.gripper.reset()
+        scratch = self._scratch if self._scratch is not None else mujoco.MjData(self.model)
+        self._scratch = scratch
+        mujoco.mj_resetData(self.model, scratch)
+        scratch.qpos[self.qpos_index] = self.q0
+        mujoco.mj_forward(self.model, scratch)
+        self._read(scratch)
+        self._built = self._readings()
+        self.goal_pos = self.ref_pos.copy()  # robosuite's reset_goal (world frame; the first action replaces it)
+        self.goal_ori = self.ref_ori.copy()
+        self._first = True
         mujoco.mj_forward(self.model, data)
-        self._read(data)
-        origin_inv = pose_inv(make_pose(self.origin_pos, self.origin_ori))
-        self.goal_pos = self._world_to_origin(origin_inv, self.ref_pos)
-        self.goal_ori = origin_inv.dot(make_pose(self.ref_pos, self.ref_ori))[:3, :3]
 
     def step(self, data: mujoco.MjData, action: np.ndarray) -> None:
         """One control step: ``substeps`` x (mj_step1, goal at the first, torques and gripper into ctrl, mj_step2)."""
@@ -147,6 +163,7 @@ class OSCController:
             mujoco.mj_step1(model, data)
             self._read(data)
             if i == 0:
+                self._first_readings()
                 self._set_goal(action)
             self._write(data, self._compute())
             mujoco.mj_step2(model, data)
@@ -156,17 +173,19 @@ class OSCController:
         unclipped and clipped to ctrlrange (mj_step1 runs, the goal and gripper ramp are set; no mj_step2)."""
         mujoco.mj_step1(self.model, data)
         self._read(data)
+        self._first_readings()
         self._set_goal(action)
         torques = self._compute()
         return torques.copy(), np.clip(torques, self.ctrl_low, self.ctrl_high)
 
     def snapshot(self) -> tuple:
-        """The goal and the gripper ramp: all a later step depends on beyond the physics state (rewind)."""
-        return self.goal_pos.copy(), self.goal_ori.copy(), self.gripper.g.copy()
+        """The goal, the gripper ramp and whether the first action is still to come: all a later step
+        depends on beyond the physics state (rewind)."""
+        return self.goal_pos.copy(), self.goal_ori.copy(), self.gripper.g.copy(), self._first
 
     def restore(self, state: tuple) -> None:
         """Go back to a :meth:`snapshot` (after the physics state was restored)."""
-        goal_pos, goal_ori, g = state
+        goal_pos, goal_ori, g, self._first = state
         self.goal_pos, self.goal_ori, self.gripper.g = goal_pos.copy(), goal_ori.copy(), g.copy()
 
     def goal_world(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
@@ -200,6 +219,19 @@ class OSCController:
         _full_inertia(model, data, self._full_mass)
         self.mass = self._full_mass[self.qvel_index, :][:, self.qvel_index]
         self.bias = data.qfrc_bias[self.qvel_index]
+
+    _STALE = ("ref_pos", "ref_ori", "ref_pos_vel", "ref_ori_vel", "jac_pos", "jac_ori", "jac_full", "joint_pos",
+              "joint_vel", "mass")  # what robosuite's Controller.update reads (not the origin, not qfrc_bias)
+
+    def _readings(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name).copy() for name in self._STALE}
+
+    def _first_readings(self) -> None:
+        """At the first substep of an episode's first action: the readings robosuite's controller took when built."""
+        if self._first:
+            for name, value in self._built.items():
+                setattr(self, name, value.copy())
+            self._first = False
 
     def _set_goal(self, action: np.ndarray) -> None:
         """OperationalSpaceController.set_goal (delta, base frame, "achieved") and the gripper's format_action."""

@@ -33,11 +33,11 @@ def torques(path: str, pairs: list[tuple[str, int]]) -> list[dict]:
         robot = env.robots[0]
         arm = robot._ref_actuators_indexes_dict["right"]
         hand = robot._ref_actuators_indexes_dict["right_gripper"]
-        controller = robot.part_controllers["right"]
         for demo in (name for name in demo_names(f) if name in wanted):
             group = f[f"data/{demo}"]
             states, actions = group["states"][()], group["actions"][()]
             reset_to_model_file(env, group.attrs["model_file"])
+            controller = robot.part_controllers["right"]  # built anew by each reset
             for step in range(max(wanted[demo]) + 1):
                 set_state(env, states[step])
                 env.sim.step1()

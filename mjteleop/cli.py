@@ -351,14 +351,14 @@ def _replay_command(args: argparse.Namespace) -> int:
 
     if args.overlay and args.video is None:
         raise UsageError("--overlay writes text into the --video frames: add --video OUT.mp4")
+    if args.controller is not None and args.mode != "actions":
+        raise UsageError("--controller picks what re-runs the actions: use it with --mode actions")
     if args.video is not None and mode == "native":
         raise UsageError("--video renders offscreen, the scrubbable viewer is --render native: choose one")
     problems = check_file(args.file, assets=args.assets)  # replay only what it can replay faithfully
     if problems:
         more = f" (and {len(problems) - 1} more: mjteleop info {args.file} --check)" if len(problems) > 1 else ""
         raise MjteleopError(problems[0] + more)
-    if args.controller is not None and args.mode != "actions":
-        raise UsageError("--controller picks what re-runs the actions: use it with --mode actions")
     replayer = Replayer(args.file, mode=args.mode, render=mode, video=args.video, camera=args.camera, overlay=args.overlay,
                         assets=args.assets, controller=args.controller)
     try:

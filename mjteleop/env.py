@@ -13,6 +13,7 @@ from mjteleop.controller import TeleopController
 from mjteleop.ik.pose_target import Leash, Workspace
 from mjteleop.ik.solver import IKSettings
 from mjteleop.osc import PANDA_INIT_QPOS, OSCController
+from mjteleop.osc.dynamics import with_robosuite_dynamics
 from mjteleop.sim.actuation import JointDriver, TorqueDriver
 from mjteleop.sim.arm import actuator_joints
 from mjteleop.sim.bundled import bundled_scene
@@ -58,7 +59,8 @@ class TeleopEnv:
     Observations are one dict of arrays with robosuite's key names, updated in place.
     ``controller="ik"`` moves a pose target by the twist and drives the arm there with mink IK and a
     joint PD; ``controller="osc"`` is robosuite 1.5.2's OSC_POSE (:mod:`mjteleop.osc`): an action
-    moves the arm as far as it moves robosuite's, and each episode starts as robosuite's playback
+    moves the arm as far as it moves robosuite's (the bundled Panda gets robosuite's link inertias,
+    armature, damping and physics options: :mod:`mjteleop.osc.dynamics`), and each episode starts as robosuite's playback
     starts it (controls and solver warm start zeroed, [time, qpos, qvel] set, mj_forward).
     """
 
@@ -79,6 +81,8 @@ class TeleopEnv:
         self.controller_name = controller
         task_cls = TASKS[task]
         self.scene = scene if scene is not None else bundled_scene(task_cls.scene)
+        if controller == "osc":  # robosuite's Panda dynamics too, so its actions move our arm as far as robosuite's
+            self.scene = with_robosuite_dynamics(self.scene)
         self.model, self.data = self.scene.model, self.scene.data
         self.robot = robot
         self.control_dt = 1.0 / control_hz

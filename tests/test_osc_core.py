@@ -225,3 +225,42 @@ def test_gymnasium_env_takes_the_controller():
         assert env.unwrapped.teleop.controller_name == "osc" and env.unwrapped.teleop.osc is not None
     finally:
         env.close()
+
+
+def test_osc_mode_gives_the_bundled_panda_robosuite_s_dynamics_and_keeps_them_in_the_model_file():
+    from mjteleop.osc.dynamics import has_robosuite_dynamics, with_robosuite_dynamics
+    from mjteleop.sim.scene import Scene
+
+    osc, ik = TeleopEnv("lift", controller="osc"), TeleopEnv("lift")
+    arm = osc.arm.dof_adr
+    print("armature osc", osc.model.dof_armature[arm], "ik", ik.model.dof_armature[arm])
+    assert np.allclose(osc.model.dof_armature[arm], [5.0 / (i + 1) for i in range(7)], rtol=1e-5)
+    assert list(osc.model.actuator_ctrlrange[osc.arm.actuator_ids, 1]) == [80.0] * 5 + [12.0] * 2
+    assert osc.model.opt.impratio == 20.0 and osc.model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    assert not has_robosuite_dynamics(ik.model) and np.allclose(ik.model.dof_armature[arm], 0.1)
+    osc.reset(0)
+    recorded = Scene.from_xml(osc.episode_xml())  # what replay compiles from the model_file
+    assert has_robosuite_dynamics(recorded.model) and with_robosuite_dynamics(recorded) is recorded
+
+
+def test_a_file_in_robosuite_s_layout_replays_its_actions_with_the_osc_controller(osc_files, tmp_path, capsys):
+    """Our OSC file stripped to what robosuite's collector writes (no mjteleop settings, task_params or
+    physics_state): --mode actions --controller osc starts from states[0] as robosuite's playback does
+    and reproduces every state; without --controller the error says how."""
+    foreign = tmp_path / "robosuite_layout.hdf5"
+    foreign.write_bytes(osc_files["lift"].read_bytes())
+    with h5py.File(foreign, "r+") as f:
+        del f["data"].attrs["mjteleop"]
+        for name in f["data"]:
+            group = f["data"][name]
+            for key in [k for k in group.attrs if k != "model_file" and k != "num_samples"]:
+                del group.attrs[key]
+            if "physics_state" in group:
+                del group["physics_state"]
+    assert main(["replay", str(foreign), "--mode", "actions", "--render", "none", "--controller", "osc"]) == 0
+    out = capsys.readouterr().out
+    print(out)
+    assert float(out.rsplit("max state divergence: ", 1)[1]) == 0.0
+    assert main(["replay", str(foreign), "--mode", "actions", "--render", "none"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--mode actions --controller osc" in err

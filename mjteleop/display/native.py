@@ -131,7 +131,7 @@ class NativeViewer:
         check_display()
         self.env = env
         self.device = device
-        self.task = env.task.name
+        self.task = env.task.name + ("   robosuite OSC controller" if env.osc is not None else "")  # the HUD's task line
         self.markers = TargetMarkers(env)
         self.drag = DragTarget(env.model, device) if isinstance(device, MouseTarget) else None
         self.show_help = False

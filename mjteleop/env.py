@@ -143,7 +143,7 @@ class TeleopEnv:
 
     def robosuite_state(self) -> np.ndarray:
         """The physics state as robosuite flattens it: [time, qpos, qvel]."""
-        model, data = self.model, self.data
+        data = self.data
         return np.concatenate(([data.time], data.qpos, data.qvel))
 
     def set_robosuite_state(self, state: np.ndarray, new_episode: bool = True) -> dict[str, np.ndarray]:

@@ -156,7 +156,7 @@ class TeleopEnv:
         model, data = self.model, self.data
         state = np.asarray(state, dtype=float)
         if state.shape != (1 + model.nq + model.nv,):
-            raise ValueError(f"a flattened state of this model has {1 + model.nq + model.nv} values, not {state.size}")
+            raise ControllerError(f"a flattened state of this model has {1 + model.nq + model.nv} values, not {state.size}")
         mujoco.mj_resetData(model, data)
         data.time = state[0]
         data.qpos[:] = state[1 : 1 + model.nq]

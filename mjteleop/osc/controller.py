@@ -18,7 +18,7 @@ import numpy as np
 
 from mjteleop.osc.opspace import nullspace_torques, opspace_matrices
 from mjteleop.osc.rotations import axisangle2quat, make_pose, orientation_error, pose_inv, quat2mat
-from mjteleop.sim.arm import Arm, name2id
+from mjteleop.sim.arm import Arm, ArmSpecError, name2id
 
 def _full_inertia(model: mujoco.MjModel, data: mujoco.MjData, out: np.ndarray) -> None:
     """mj_fullM: the dense joint-space inertia (MuJoCo 4 takes data, MuJoCo 3 the sparse qM)."""
@@ -104,7 +104,7 @@ class OSCController:
         self.substeps = max(1, round(control_dt / model.opt.timestep))
         self.q0 = np.array(nullspace_qpos, dtype=float)
         if self.q0.shape != (self.arm.dof,):
-            raise ValueError(f"nullspace_qpos has {self.q0.size} values; the arm has {self.arm.dof} joints")
+            raise ArmSpecError(f"nullspace_qpos has {self.q0.size} values; the arm has {self.arm.dof} joints")
         self.qpos_index = self.arm.qpos_adr
         self.qvel_index = self.arm.dof_adr
         self.actuators = self.arm.actuator_ids

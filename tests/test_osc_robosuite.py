@@ -31,7 +31,7 @@ from mjteleop.env import TeleopEnv
 
 SCRIPTS = Path(__file__).parent / "side_scripts"
 SIDE_ENV = {"MUJOCO_GL": "egl", "PATH": "/usr/bin:/bin"}
-EPISODES = {"lift": 6, "stack": 4}  # about 460 + 600 recorded (state, action) pairs
+EPISODES = {"lift": 7, "stack": 5}  # about 1,100 recorded (state, action) pairs in all
 PAIRS = 1000
 TORQUE_TOLERANCE = 1e-6  # N*m
 GRIP_TOLERANCE_MM = 2.0
@@ -145,7 +145,8 @@ def test_robosuite_playback_of_our_osc_actions_ends_where_we_ended(recorded, pla
             assert gap <= GRIP_TOLERANCE_MM
             assert theirs["success"] or not successful
     divergence = report["divergence"]
-    print(f"{task}: robosuite's 'playback diverged' warnings {len(divergence)}, max {max(divergence, default=0.0):.3g}")
+    print(f"{task}: robosuite's 'playback diverged by' warnings {len(divergence)}, max {max(divergence, default=0.0):.2f} "
+          "(the script prints two decimals and warns on any inexact bit)")
     assert all(np.isfinite(divergence))
 
 

@@ -251,7 +251,9 @@ def keyboard_session(screen, env: dict[str, str], out: Path, press) -> tuple[str
 def test_press_to_nudge_in_a_real_viewer_window(screen, tmp_path):
     """XWayland is there, but pynput has no working backend (it has none for Wayland)."""
     def press(xdotool):
-        for key in ["Up", "Up", "Up", "Home", "Home", "shift+End", "Return"]:
+        # Presses of one key are spread out: on a busy machine a few presses may share a control step, and three
+        # Up nudges of 0.4 in one step would be clipped to the unit action.
+        for key in ["Up", "Home", "Up", "shift+End", "Home", "Up", "Return"]:
             xdotool("key", key)
             time.sleep(0.3)  # a few control steps apart: one nudge per step
         xdotool("keydown", "Delete")

@@ -22,14 +22,60 @@ from mjteleop.env import TeleopEnv
 CHECK_ENV = """
 import warnings, gymnasium, mjteleop.gym
 from gymnasium.utils.env_checker import check_env
-for name in ("Lift-v0", "Stack-v0"):
-    env = gymnasium.make("mjteleop/" + name)
+for name, kwargs in (("Lift-v0", {}), ("Stack-v0", {}), ("Lift-v0", {"obs_type": "lerobot", "cameras": ("agentview",)})):
+    env = gymnasium.make("mjteleop/" + name, **kwargs)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
     others = {str(w.message) for w in caught if "infinity" not in str(w.message)}
     print(name, "passed", len(caught), "warnings, others:", sorted(others))
 """
+# 2 forked workers (Python 3.11's default start method on Linux), a camera each, 50 steps; MUJOCO_GL is left unset
+ASYNC_CAMERAS = """
+import multiprocessing, time, numpy as np, gymnasium
+start = time.monotonic()
+envs = gymnasium.make_vec("mjteleop.gym:mjteleop/Lift-v0", num_envs=2, vectorization_mode="async", cameras=("agentview",))
+print("start method", multiprocessing.get_start_method(), flush=True)  # the default: no context asked for
+print("workers", *[p.pid for p in envs.processes], flush=True)
+envs.action_space.seed(0)
+obs, _ = envs.reset(seed=[0, 1])
+first = obs["agentview_image"].copy()
+for _ in range(50):
+    obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+images = obs["agentview_image"]
+print("shape", *images.shape)
+print("std", *[round(float(i.std()), 1) for i in images])
+print("changed", *[int(np.abs(a.astype(int) - b).max()) for a, b in zip(images, first)])
+print("differ", int(np.abs(first[0].astype(int) - first[1]).max()))  # two seeds: two cube placements
+envs.close()
+print("seconds", round(time.monotonic() - start, 1))
+"""
+# the parent renders a camera first, then forks: the workers refuse with a clear error instead of hanging
+FORK_AFTER_RENDER = """
+import gymnasium
+env = gymnasium.make("mjteleop.gym:mjteleop/Lift-v0", cameras=("agentview",))
+env.reset(seed=0)
+envs = gymnasium.make_vec("mjteleop.gym:mjteleop/Lift-v0", num_envs=1, vectorization_mode="async", cameras=("agentview",))
+try:
+    envs.reset(seed=0)
+except Exception as exc:
+    print(type(exc).__name__, exc)
+envs.close(terminate=True)
+"""
+
+
+def _headless_env() -> dict[str, str]:
+    """This environment without a display and without MUJOCO_GL (mjteleop.gym chooses EGL itself)."""
+    return {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")}
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` is a live process (not gone, not a zombie)."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
 
 
 def test_importing_registers_both_ids_without_loading_mujoco():
@@ -51,8 +97,45 @@ def test_gymnasium_check_env_passes_for_both_envs_with_every_render_mode():
                           timeout=300, env=env, check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]
     lines = proc.stdout.strip().splitlines()
-    assert [line.split(" warnings")[0].rsplit(" ", 1)[0] for line in lines] == ["Lift-v0 passed", "Stack-v0 passed"]
+    print(*lines, sep="\n")
+    assert [line.split(" warnings")[0].rsplit(" ", 1)[0] for line in lines] == ["Lift-v0 passed", "Stack-v0 passed", "Lift-v0 passed"]
     assert all(line.endswith("others: []") for line in lines), lines
+
+
+def test_human_render_mode_without_a_display_names_the_gymnasium_ways_out():
+    code = ("import gymnasium\nenv = gymnasium.make('mjteleop.gym:mjteleop/Lift-v0', render_mode='human')\n"
+            "try:\n    env.reset(seed=0)\nexcept Exception as exc:\n    print(type(exc).__name__, exc)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=_headless_env(), check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    print(proc.stdout)
+    assert proc.stdout.startswith("NoDisplayError no display for the viewer window (")
+    assert proc.stdout.strip().endswith('use render_mode="rgb_array", or run under xvfb-run')
+    assert "--render" not in proc.stdout
+
+
+def test_async_vector_env_with_a_camera_runs_forked_workers_and_leaves_no_process():
+    proc = subprocess.run([sys.executable, "-c", ASYNC_CAMERAS], capture_output=True, text=True, timeout=300,
+                          env=_headless_env(), check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    print(proc.stdout)
+    lines = dict(line.split(" ", 1) for line in proc.stdout.strip().splitlines())
+    assert lines["start"] == "method fork"
+    assert lines["shape"] == "2 84 84 3"
+    assert min(float(v) for v in lines["std"].split()) > 10  # rendered scenes, not black frames
+    assert min(int(v) for v in lines["changed"].split()) > 30  # 50 random steps move the arm in each image
+    assert int(lines["differ"]) > 30
+    workers = [int(pid) for pid in lines["workers"].split()]
+    assert len(workers) == 2 and not any(_alive(pid) for pid in workers), workers
+    assert float(lines["seconds"]) < 300
+
+
+def test_forking_after_the_parent_rendered_a_camera_is_a_clear_error_not_a_hang():
+    proc = subprocess.run([sys.executable, "-c", FORK_AFTER_RENDER], capture_output=True, text=True, timeout=300,
+                          env=_headless_env(), check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    print(proc.stdout)
+    assert proc.stdout.startswith("ForkedContextError this process was forked from one that had already rendered")
+    assert "vector_kwargs={'context': 'spawn'}" in proc.stdout
 
 
 def test_recorded_actions_through_gymnasium_make_reach_the_recorded_states_exactly(tmp_path):

@@ -34,6 +34,14 @@ def prepare_gl(mode: str) -> None:
         os.environ["MUJOCO_GL"] = "egl"
 
 
+def prepare_headless_gl() -> None:
+    """Call before MuJoCo is imported: on Linux without a display (no ``DISPLAY``, no
+    ``WAYLAND_DISPLAY``), offscreen rendering uses EGL unless ``MUJOCO_GL`` already says otherwise."""
+    headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if headless and sys.platform.startswith("linux") and not os.environ.get("MUJOCO_GL"):
+        os.environ["MUJOCO_GL"] = "egl"
+
+
 def viewer_window_system(environ: Mapping[str, str] | None = None, platform: str | None = None) -> str:
     """The window system of the viewer window: "x11", "wayland", "cocoa" or "win32".
 

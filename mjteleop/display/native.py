@@ -58,8 +58,11 @@ def _key_names() -> dict[int, str]:
     return names
 
 
-def check_display() -> None:
-    """Raise :class:`NoDisplayError` (one line, with a way out) if GLFW cannot reach a display."""
+CLI_WAY_OUT = "use --render offscreen --video OUT.mp4, or --render none"
+
+
+def check_display(way_out: str = CLI_WAY_OUT) -> None:
+    """Raise :class:`NoDisplayError` (one line, ending with ``way_out``) if GLFW cannot reach a display."""
     import glfw
 
     reason = _no_wayland_socket() if viewer_window_system() == "wayland" else None
@@ -71,8 +74,7 @@ def check_display() -> None:
             _, description = glfw.get_error()
         reason = description.decode() if isinstance(description, bytes) else str(description or "GLFW cannot start")
     raise NoDisplayError(
-        f"no display for the viewer window ({reason.rstrip('.')}); "
-        "use --render offscreen --video OUT.mp4, or --render none"
+        f"no display for the viewer window ({reason.rstrip('.')}); {way_out}"
     )
 
 

@@ -195,21 +195,26 @@ ROBOMIMIC = SideEnv("robomimic-mjteleop", (("torch==2.13.0",), project_dependenc
 
 
 # LeRobot 0.4.4 (the newest on PyPI) asks for torch < 2.11 and pulls CUDA wheels: it goes in with --no-deps beside
-# the local CPU torch, with what its dataset module imports. torchvision 0.25 is the newest inside LeRobot's pin and
+# the local CPU torch, with what its dataset module imports and what `lerobot-train` imports (termcolor ... diffusers,
+# inside LeRobot's own pins; gymnasium for its env code and ours). torchvision 0.25 is the newest inside LeRobot's pin and
 # still has torchvision.io.VideoReader, which LeRobot's "pyav" decoder calls (0.28 has none; torchcodec needs a
 # torch of its own build and FFmpeg from the system). Its PyPI wheel is CUDA-linked, so its compiled ops never load here; the
 # stub replaces only the module that registers fake kernels for them. numpy < 2.4: LeRobot 0.4.4 turns its
 # (1,)-shaped features into scalars with float(array), which numpy 2.4 refuses.
+LEROBOT_TRAIN = ("termcolor==3.4.0", "draccus==0.10.0", "pyserial==3.5", "deepdiff==8.6.2", "einops==0.8.2",
+                 "imageio[ffmpeg]==2.38.2", "diffusers==0.35.2")
 LEROBOT = SideEnv(
     "lerobot",
     (
         ("torch==2.13.0",),
         ("--no-deps", "lerobot==0.4.4", "torchvision==0.25.0", "accelerate==1.16.0"),
         ("datasets>=4,<5", "huggingface-hub>=0.34.2,<0.36", "av>=15,<16", "pillow", "pyyaml", "safetensors",
-         "numpy<2.4", *project_dependencies()),
+         "numpy<2.4", *LEROBOT_TRAIN, "gymnasium==1.4.0", *project_dependencies()),
     ),
     stubs={"torchvision._meta_registrations": '"""Stub: the CUDA build of torchvision has no loadable operators here."""\n'},
 )
+# stable-baselines3 beside mjteleop's own dependencies and Gymnasium: check_env and PPO on mjteleop/Lift-v0.
+SB3 = SideEnv("sb3", (("torch==2.13.0",), ("stable-baselines3==2.9.2", "gymnasium==1.4.0", *project_dependencies())))
 # Older MuJoCo releases, to check that recorded model_files compile where robosuite runs (3.3 .. 3.9).
 MUJOCO_33 = SideEnv("mujoco33", (("mujoco==3.3.0", "numpy<2.3"),))
 MUJOCO_39 = SideEnv("mujoco39", (("mujoco==3.9.0", "numpy<2.3"),))

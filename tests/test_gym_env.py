@@ -16,8 +16,10 @@ import pytest
 from data_files import record
 
 import mjteleop.gym  # noqa: F401  registers mjteleop/Lift-v0 and mjteleop/Stack-v0
+from mjteleop.data.export_lerobot import STATE_KEYS
 from mjteleop.data.layout import STATE_FLAGS
 from mjteleop.env import TeleopEnv
+from mjteleop.gym.env import GymEnvError
 
 CHECK_ENV = """
 import warnings, gymnasium, mjteleop.gym
@@ -215,3 +217,62 @@ def test_robot_xml_option_puts_another_arm_in_the_scene_and_it_follows_actions()
     rise_mm = (obs["robot0_eef_pos"][2] - start[2]) * 1e3
     assert abs(rise_mm - 100.0) < 5.0, rise_mm
     env.close()
+
+
+def test_lerobot_observations_are_the_exported_state_and_the_recorded_images(tmp_path):
+    """obs_type="lerobot": agent_pos is export-lerobot's observation.state (same keys, same order), pixels the recorded
+    camera images; float32 actions, rgb_array rendering, is_success and the task text, as LeRobot's gym envs have them."""
+    path = tmp_path / "demo.hdf5"
+    assert record(path, "--cameras", "agentview", episodes=1, seed=3) == 0
+    with h5py.File(path) as f:
+        demo = f["data/demo_1"]
+        seed, actions = int(demo.attrs["seed"]), demo["actions"][()]
+        state = np.concatenate([demo["obs"][key][()] for key in STATE_KEYS], axis=1)
+        images = demo["obs"]["agentview_image"][()]
+    env = gymnasium.make("mjteleop/Lift-v0", obs_type="lerobot", cameras=("agentview",))
+    raw = env.unwrapped
+    assert raw.render_mode == "rgb_array" and raw.metadata["render_fps"] == 20
+    assert raw.task == raw.task_description == "lift the cube"
+    assert env.action_space.dtype == np.float32 and env.action_space.shape == (7,)
+    assert sorted(env.observation_space) == ["agent_pos", "pixels"] and list(env.observation_space["pixels"]) == ["agentview"]
+    obs, info = env.reset(seed=seed)
+    assert env.observation_space.contains(obs) and info["is_success"] is False
+    state_error, image_error = 0.0, 0
+    for i, action in enumerate(actions):
+        state_error = max(state_error, np.abs(obs["agent_pos"] - state[i]).max())
+        image_error = max(image_error, int(np.abs(obs["pixels"]["agentview"].astype(int) - images[i]).max()))
+        obs, reward, terminated, truncated, info = env.step(action)
+    print(f"{len(actions)} steps: state error {state_error}, image error {image_error} (of 255)")
+    assert state_error == 0.0 and image_error == 0  # the recorded episode, bit for bit
+    assert obs["agent_pos"].shape == (49,) and terminated and info["is_success"]
+    assert env.render().shape == (480, 640, 3)
+    env.close()
+
+
+def test_obs_type_and_action_dtype_are_checked_and_float32_works_with_robosuite_keys():
+    with pytest.raises(GymEnvError, match="unknown obs_type 'pixels'; choose one of: robosuite, lerobot"):
+        gymnasium.make("mjteleop/Lift-v0", obs_type="pixels")
+    with pytest.raises(GymEnvError, match="action_dtype must be float32 or float64, not int64"):
+        gymnasium.make("mjteleop/Lift-v0", action_dtype=np.int64)
+    env = gymnasium.make("mjteleop/Lift-v0", action_dtype=np.float32)
+    assert env.action_space.dtype == np.float32 and env.unwrapped.render_mode is None
+    obs, _ = env.reset(seed=0)
+    assert "robot0_eef_pos" in obs and "agent_pos" not in obs
+    env.close()
+
+
+def test_record_video_writes_the_episode_with_the_gym_extra(tmp_path):
+    """gymnasium.wrappers.RecordVideo needs moviepy, which the gym extra brings."""
+    import imageio.v3 as iio
+
+    env = gymnasium.wrappers.RecordVideo(gymnasium.make("mjteleop/Lift-v0", render_mode="rgb_array"), str(tmp_path / "videos"),
+                                         episode_trigger=lambda episode: True, disable_logger=True)
+    env.reset(seed=0)
+    for _ in range(30):
+        env.step(np.r_[0.0, 0.0, 0.5, 0.0, 0.0, 0.0, -1.0])
+    env.close()
+    (video,) = (tmp_path / "videos").glob("*.mp4")
+    frames = iio.imread(video)
+    print(video.name, frames.shape)
+    assert frames.shape[1:] == (480, 640, 3) and frames.shape[0] == 31  # the reset frame and one per step
+    assert np.abs(frames[-1].astype(int) - frames[0]).max() > 30  # the arm rose 30 x 2.5 cm

@@ -7,7 +7,7 @@ for as many steps as fit in ``--minutes`` (measured from a short timing run), th
 ``lerobot-eval --env.discover_packages_path=mjteleop.gym --env.type=mjteleop`` over ``--seeds`` episodes (seeds
 1000.., lerobot-eval's default start seed). Prints one table: steps, loss, success rate, mean episode length.
 
-Run: python benchmarks/bench_act_lerobot.py [--demos 50] [--minutes 30] [--seeds 20] [--out DIR]
+Run: python benchmarks/bench_act_lerobot.py [--demos 50] [--minutes 30] [--seeds 20] [--episode-length 300] [--out DIR]
 (CPU only; the defaults take about an hour on this shared 2-core machine: 30 min training, then the rollouts).
 """
 
@@ -63,11 +63,11 @@ def train(dataset: Path, out: Path, steps: int, batch: int) -> tuple[list[tuple[
     return [(int(s), float(v)) for s, v in LOSS.findall(proc.stdout + proc.stderr)], time.perf_counter() - start
 
 
-def evaluate(checkpoint: Path, out: Path, seeds: int) -> dict:
+def evaluate(checkpoint: Path, out: Path, seeds: int, length: int) -> dict:
     """lerobot-eval, as installed, on mjteleop/Lift-v0 (the env config comes from mjteleop.gym.lerobot)."""
     command = [str(LEROBOT.python().parent / "lerobot-eval"), f"--policy.path={checkpoint}", "--policy.device=cpu",
                "--env.discover_packages_path=mjteleop.gym", "--env.type=mjteleop", "--env.task=Lift-v0",
-               f"--eval.n_episodes={seeds}", "--eval.batch_size=1", f"--output_dir={out}"]
+               f"--env.episode_length={length}", f"--eval.n_episodes={seeds}", "--eval.batch_size=1", f"--output_dir={out}"]
     proc = subprocess.run(command, capture_output=True, text=True, env=side_env(), check=False)
     if proc.returncode != 0:
         raise SystemExit((proc.stdout + proc.stderr)[-3000:])
@@ -80,6 +80,7 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=30.0, help="training budget; steps are fitted to it")
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--batch", type=int, default=8)
+    parser.add_argument("--episode-length", type=int, default=300, help="steps before an episode is cut (demos take ~35)")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     folder = args.out or Path(tempfile.mkdtemp(prefix="bench_act_"))
@@ -88,13 +89,13 @@ def main() -> None:
     _, probe = train(dataset, folder / "probe", 5, args.batch)  # start-up plus 5 steps: the pace on this machine
     steps = max(10, int(5 * args.minutes * 60 / probe))
     losses, seconds = train(dataset, folder / "train", steps, args.batch)
-    info = evaluate(folder / "train" / "checkpoints" / "last" / "pretrained_model", folder / "eval", args.seeds)
+    info = evaluate(folder / "train" / "checkpoints" / "last" / "pretrained_model", folder / "eval", args.seeds, args.episode_length)
     episodes = info["per_task"][0]["metrics"]
     rewards = episodes["sum_rewards"]
     print_table(f"ACT (lerobot-train) on {args.demos} scripted Lift demos, lerobot-eval in mjteleop/Lift-v0", [
         ("training steps (batch size)", f"{steps} ({args.batch})", f"{seconds / 60:.0f} min wall, CPU"),
         ("loss: first / last logged", f"{losses[0][1]:.3f} / {losses[-1][1]:.3f}"),
-        ("success rate", f"{info['overall']['pc_success']:.0f}%", f"{args.seeds} seeds (1000..)"),
+        ("success rate", f"{info['overall']['pc_success']:.0f}%", f"{args.seeds} seeds (1000..), {args.episode_length} steps at most"),
         ("mean sum of shaped reward", f"{sum(rewards) / len(rewards):.1f}"),
         ("eval seconds per episode", f"{info['overall']['eval_ep_s']:.0f}"),
     ])

@@ -16,20 +16,68 @@ import pytest
 from data_files import record
 
 import mjteleop.gym  # noqa: F401  registers mjteleop/Lift-v0 and mjteleop/Stack-v0
+from mjteleop.data.export_lerobot import STATE_KEYS
 from mjteleop.data.layout import STATE_FLAGS
 from mjteleop.env import TeleopEnv
+from mjteleop.gym.env import GymEnvError
 
 CHECK_ENV = """
 import warnings, gymnasium, mjteleop.gym
 from gymnasium.utils.env_checker import check_env
-for name in ("Lift-v0", "Stack-v0"):
-    env = gymnasium.make("mjteleop/" + name)
+for name, kwargs in (("Lift-v0", {}), ("Stack-v0", {}), ("Lift-v0", {"obs_type": "lerobot", "cameras": ("agentview",)})):
+    env = gymnasium.make("mjteleop/" + name, **kwargs)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
     others = {str(w.message) for w in caught if "infinity" not in str(w.message)}
     print(name, "passed", len(caught), "warnings, others:", sorted(others))
 """
+# 2 forked workers (Python 3.11's default start method on Linux), a camera each, 50 steps; MUJOCO_GL is left unset
+ASYNC_CAMERAS = """
+import multiprocessing, time, numpy as np, gymnasium
+start = time.monotonic()
+envs = gymnasium.make_vec("mjteleop.gym:mjteleop/Lift-v0", num_envs=2, vectorization_mode="async", cameras=("agentview",))
+print("start method", multiprocessing.get_start_method(), flush=True)  # the default: no context asked for
+print("workers", *[p.pid for p in envs.processes], flush=True)
+envs.action_space.seed(0)
+obs, _ = envs.reset(seed=[0, 1])
+first = obs["agentview_image"].copy()
+for _ in range(50):
+    obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+images = obs["agentview_image"]
+print("shape", *images.shape)
+print("std", *[round(float(i.std()), 1) for i in images])
+print("changed", *[int(np.abs(a.astype(int) - b).max()) for a, b in zip(images, first)])
+print("differ", int(np.abs(first[0].astype(int) - first[1]).max()))  # two seeds: two cube placements
+envs.close()
+print("seconds", round(time.monotonic() - start, 1))
+"""
+# the parent renders a camera first, then forks: the workers refuse with a clear error instead of hanging
+FORK_AFTER_RENDER = """
+import gymnasium
+env = gymnasium.make("mjteleop.gym:mjteleop/Lift-v0", cameras=("agentview",))
+env.reset(seed=0)
+envs = gymnasium.make_vec("mjteleop.gym:mjteleop/Lift-v0", num_envs=1, vectorization_mode="async", cameras=("agentview",))
+try:
+    envs.reset(seed=0)
+except Exception as exc:
+    print(type(exc).__name__, exc)
+envs.close(terminate=True)
+"""
+
+
+def _headless_env() -> dict[str, str]:
+    """This environment without a display and without MUJOCO_GL (mjteleop.gym chooses EGL itself)."""
+    return {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "DISPLAY", "WAYLAND_DISPLAY")}
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` is a live process (not gone, not a zombie)."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
 
 
 def test_importing_registers_both_ids_without_loading_mujoco():
@@ -51,8 +99,45 @@ def test_gymnasium_check_env_passes_for_both_envs_with_every_render_mode():
                           timeout=300, env=env, check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]
     lines = proc.stdout.strip().splitlines()
-    assert [line.split(" warnings")[0].rsplit(" ", 1)[0] for line in lines] == ["Lift-v0 passed", "Stack-v0 passed"]
+    print(*lines, sep="\n")
+    assert [line.split(" warnings")[0].rsplit(" ", 1)[0] for line in lines] == ["Lift-v0 passed", "Stack-v0 passed", "Lift-v0 passed"]
     assert all(line.endswith("others: []") for line in lines), lines
+
+
+def test_human_render_mode_without_a_display_names_the_gymnasium_ways_out():
+    code = ("import gymnasium\nenv = gymnasium.make('mjteleop.gym:mjteleop/Lift-v0', render_mode='human')\n"
+            "try:\n    env.reset(seed=0)\nexcept Exception as exc:\n    print(type(exc).__name__, exc)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=_headless_env(), check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    print(proc.stdout)
+    assert proc.stdout.startswith("NoDisplayError no display for the viewer window (")
+    assert proc.stdout.strip().endswith('use render_mode="rgb_array", or run under xvfb-run')
+    assert "--render" not in proc.stdout
+
+
+def test_async_vector_env_with_a_camera_runs_forked_workers_and_leaves_no_process():
+    proc = subprocess.run([sys.executable, "-c", ASYNC_CAMERAS], capture_output=True, text=True, timeout=300,
+                          env=_headless_env(), check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    print(proc.stdout)
+    lines = dict(line.split(" ", 1) for line in proc.stdout.strip().splitlines())
+    assert lines["start"] == "method fork"
+    assert lines["shape"] == "2 84 84 3"
+    assert min(float(v) for v in lines["std"].split()) > 10  # rendered scenes, not black frames
+    assert min(int(v) for v in lines["changed"].split()) > 30  # 50 random steps move the arm in each image
+    assert int(lines["differ"]) > 30
+    workers = [int(pid) for pid in lines["workers"].split()]
+    assert len(workers) == 2 and not any(_alive(pid) for pid in workers), workers
+    assert float(lines["seconds"]) < 300
+
+
+def test_forking_after_the_parent_rendered_a_camera_is_a_clear_error_not_a_hang():
+    proc = subprocess.run([sys.executable, "-c", FORK_AFTER_RENDER], capture_output=True, text=True, timeout=300,
+                          env=_headless_env(), check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    print(proc.stdout)
+    assert proc.stdout.startswith("ForkedContextError this process was forked from one that had already rendered")
+    assert "vector_kwargs={'context': 'spawn'}" in proc.stdout
 
 
 def test_recorded_actions_through_gymnasium_make_reach_the_recorded_states_exactly(tmp_path):
@@ -132,3 +217,62 @@ def test_robot_xml_option_puts_another_arm_in_the_scene_and_it_follows_actions()
     rise_mm = (obs["robot0_eef_pos"][2] - start[2]) * 1e3
     assert abs(rise_mm - 100.0) < 5.0, rise_mm
     env.close()
+
+
+def test_lerobot_observations_are_the_exported_state_and_the_recorded_images(tmp_path):
+    """obs_type="lerobot": agent_pos is export-lerobot's observation.state (same keys, same order), pixels the recorded
+    camera images; float32 actions, rgb_array rendering, is_success and the task text, as LeRobot's gym envs have them."""
+    path = tmp_path / "demo.hdf5"
+    assert record(path, "--cameras", "agentview", episodes=1, seed=3) == 0
+    with h5py.File(path) as f:
+        demo = f["data/demo_1"]
+        seed, actions = int(demo.attrs["seed"]), demo["actions"][()]
+        state = np.concatenate([demo["obs"][key][()] for key in STATE_KEYS], axis=1)
+        images = demo["obs"]["agentview_image"][()]
+    env = gymnasium.make("mjteleop/Lift-v0", obs_type="lerobot", cameras=("agentview",))
+    raw = env.unwrapped
+    assert raw.render_mode == "rgb_array" and raw.metadata["render_fps"] == 20
+    assert raw.task == raw.task_description == "lift the cube"
+    assert env.action_space.dtype == np.float32 and env.action_space.shape == (7,)
+    assert sorted(env.observation_space) == ["agent_pos", "pixels"] and list(env.observation_space["pixels"]) == ["agentview"]
+    obs, info = env.reset(seed=seed)
+    assert env.observation_space.contains(obs) and info["is_success"] is False
+    state_error, image_error = 0.0, 0
+    for i, action in enumerate(actions):
+        state_error = max(state_error, np.abs(obs["agent_pos"] - state[i]).max())
+        image_error = max(image_error, int(np.abs(obs["pixels"]["agentview"].astype(int) - images[i]).max()))
+        obs, reward, terminated, truncated, info = env.step(action)
+    print(f"{len(actions)} steps: state error {state_error}, image error {image_error} (of 255)")
+    assert state_error == 0.0 and image_error == 0  # the recorded episode, bit for bit
+    assert obs["agent_pos"].shape == (49,) and terminated and info["is_success"]
+    assert env.render().shape == (480, 640, 3)
+    env.close()
+
+
+def test_obs_type_and_action_dtype_are_checked_and_float32_works_with_robosuite_keys():
+    with pytest.raises(GymEnvError, match="unknown obs_type 'pixels'; choose one of: robosuite, lerobot"):
+        gymnasium.make("mjteleop/Lift-v0", obs_type="pixels")
+    with pytest.raises(GymEnvError, match="action_dtype must be float32 or float64, not int64"):
+        gymnasium.make("mjteleop/Lift-v0", action_dtype=np.int64)
+    env = gymnasium.make("mjteleop/Lift-v0", action_dtype=np.float32)
+    assert env.action_space.dtype == np.float32 and env.unwrapped.render_mode is None
+    obs, _ = env.reset(seed=0)
+    assert "robot0_eef_pos" in obs and "agent_pos" not in obs
+    env.close()
+
+
+def test_record_video_writes_the_episode_with_the_gym_extra(tmp_path):
+    """gymnasium.wrappers.RecordVideo needs moviepy, which the gym extra brings."""
+    import imageio.v3 as iio
+
+    env = gymnasium.wrappers.RecordVideo(gymnasium.make("mjteleop/Lift-v0", render_mode="rgb_array"), str(tmp_path / "videos"),
+                                         episode_trigger=lambda episode: True, disable_logger=True)
+    env.reset(seed=0)
+    for _ in range(30):
+        env.step(np.r_[0.0, 0.0, 0.5, 0.0, 0.0, 0.0, -1.0])
+    env.close()
+    (video,) = (tmp_path / "videos").glob("*.mp4")
+    frames = iio.imread(video)
+    print(video.name, frames.shape)
+    assert frames.shape[1:] == (480, 640, 3) and frames.shape[0] == 31  # the reset frame and one per step
+    assert np.abs(frames[-1].astype(int) - frames[0]).max() > 30  # the arm rose 30 x 2.5 cm

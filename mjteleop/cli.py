@@ -228,6 +228,8 @@ def _robot(args: argparse.Namespace) -> tuple[Scene | None, Robot, list[str]]:
         robot_pos=args.robot_pos,
         robot_yaw=args.robot_yaw,
         home_qpos=args.home_qpos,
+        flange=args.flange,
+        gripper_actuator=args.gripper_actuator,
     )
     return task_scene(args.task, options)
 
@@ -287,6 +289,11 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--ee-offset", default=None, type=_floats(3), metavar="X,Y,Z", help="with --ee-body: m in the body's frame")
     p.add_argument("--gripper-xml", default=None, metavar="PATH",
                    help="attach this file's gripper at the robot's flange (a gripper file, or a robot file with a hand)")
+    p.add_argument("--flange", default=None, metavar="BODY|SITE",
+                   help="where --gripper-xml attaches (default: the site attachment_site, robosuite's right_hand body, "
+                        "else the last link)")
+    p.add_argument("--gripper-actuator", default=None, metavar="NAME",
+                   help="the gripper's actuator, where several could be it (default: found from the model)")
     p.add_argument("--gripper-open", default=None, choices=("low", "high"),
                    help="which end of the gripper's ctrl range opens (default: found by moving the fingers)")
     p.add_argument("--allow-no-gripper", action="store_true", help="teleoperate an arm without a gripper (grasping off)")

@@ -259,7 +259,7 @@ class TeleopController:
             moved = [actuator_joints(model, a) for a in candidates]
             if any(len(m) != 1 for m in moved) or len({m[0] for m in moved}) != len(moved):
                 names = ", ".join(model.actuator(a).name or f"#{a}" for a in candidates)
-                raise ArmSpecError(f"several actuators could be the gripper ({names}): name them with gripper=")
+                raise ArmSpecError(f"several actuators could be the gripper ({names}): name them with gripper= (--gripper-actuator NAME on the command line)")
         return candidates
 
     def _describe(self, reduced: bool, ik_model: mujoco.MjModel, hand: list[str], notes: list[str]) -> str:

@@ -172,6 +172,7 @@ def project_dependencies() -> tuple[str, ...]:
 
 # -- the pinned clients and files the tests use -------------------------------------------------
 GYM_HIL = PinnedFile("gym-hil", "0.1.14", "9a2799d47a4561e0b0bb8d37fb3d84934657240be328d13991ea06758726533d")
+ROBOSUITE_WHEEL = PinnedFile("robosuite", "1.5.2", "b9e02df55de8949739de6ba1d196d2ba59cf33c51a76efcfbe5c2f73cdcf99ce")
 GENESIS_WORLD = PinnedFile("genesis-world", "1.4.5", "7ce8fcc8b0af9a87907e550b5f373b27af3f6ca622e843ce12dc51e8a93a03fd")
 # robomimic 0.3.0 goes in with --no-deps beside a CPU torch, with its light dependencies. Its
 # module-level imports of mujoco_py (robosuite < 1.4), egl_probe (GPU selection) and torchvision

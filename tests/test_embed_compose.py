@@ -196,7 +196,7 @@ def test_cli_runs_an_episode_with_a_robot_xml(capsys):
     "argv, message",
     [
         (["--robot-xml", str(TORQUE_ARM)], "--robot-xml needs --ee-site"),
-        (["--ee-site", "tcp"], "--ee-site, --ee-body and --gripper-xml go with --robot-xml"),
+        (["--ee-site", "tcp"], "--ee-site, --ee-body, --gripper-xml, --flange and --gripper-actuator go with --robot-xml"),
         (["--robot", "panda", "--robot-xml", str(TORQUE_ARM), "--ee-site", "tcp"], "not both"),
         (["--robot-xml", str(MODELS / "missing.xml"), "--ee-site", "tcp"], "missing.xml"),
         (["--robot-xml", str(TORQUE_ARM), "--ee-site", "nope"], "no site named 'nope'"),

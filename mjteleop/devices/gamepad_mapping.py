@@ -162,6 +162,9 @@ def read_mapping_file(path: str | Path) -> dict[str, Any]:
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as error:
         message = str(error).splitlines()[0]
         raise MappingError(f"{path.name}: not valid {suffix[1:].upper()}: {message}") from None
+    except ValueError as error:  # beyond the JSON errors: an integer of more than sys.get_int_max_str_digits() digits
+        reason = str(error).splitlines()[0].split(";")[0]  # Python's own advice after ";" is for programmers
+        raise MappingError(f"{path.name}: not valid {suffix[1:].upper()}: {reason}") from None
     except RecursionError:
         raise MappingError(f"{path.name}: nested too deeply to be a mapping") from None
     if not isinstance(data, dict):

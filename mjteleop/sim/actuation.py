@@ -255,6 +255,9 @@ class TorqueDriver(JointDriver):
     refreshed every control step. ``kp`` and ``kd`` follow :class:`PDGains`, so every joint motion,
     coupled ones included, gets the same bandwidth: diagonal gains alone let a light coupled mode
     (two aligned joints turning against each other) ring at its own, much higher frequency.
+    Where that torque is beyond a motor's ctrl range, the PD part is scaled down for all joints
+    together (the arm slows along the same joint-space direction): clipping joint by joint, as
+    MuJoCo would, turns a saturated shoulder into a spinning wrist on weak-wristed arms (Kinova Gen3).
     """
 
     state_dependent = True
@@ -290,6 +293,10 @@ class TorqueDriver(JointDriver):
         self._bias = _view(data.qfrc_bias, arm.dof_adr)
         self._gravcomp = _view(data.qfrc_gravcomp, arm.dof_adr) if np.any(model.body_gravcomp) else None
         self._unit_gain = bool(np.all(self._ctrl_per_torque == 1.0))
+        limited = model.actuator_ctrllimited[ids].astype(bool)
+        self._ctrl_low = np.where(limited, model.actuator_ctrlrange[ids, 0], -np.inf)
+        self._ctrl_high = np.where(limited, model.actuator_ctrlrange[ids, 1], np.inf)
+        self._pd = np.zeros(arm.dof)
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
         """Take the current joint-space inertia, then hold ``targets``."""
@@ -320,13 +327,26 @@ class TorqueDriver(JointDriver):
         np.subtract(velocity, qd, out=tmp)
         tmp *= self.kd
         acc += tmp
-        np.matmul(self.inertia, acc, out=tau)  # the arm's full inertia block: coupled joints cannot ring
-        tau += self._bias if self._bias is not None else data.qfrc_bias[arm.dof_adr]
+        pd = self._pd
+        np.matmul(self.inertia, acc, out=pd)  # the arm's full inertia block: coupled joints cannot ring
+        np.copyto(tau, self._bias if self._bias is not None else data.qfrc_bias[arm.dof_adr])
         if self._gravcomp is not None:  # zero unless some body has gravcomp
             tau -= self._gravcomp
         if not self._unit_gain:
             tau *= self._ctrl_per_torque
+            pd *= self._ctrl_per_torque
+        tau += pd
+        if np.any(tau > self._ctrl_high) or np.any(tau < self._ctrl_low):
+            tau -= pd
+            pd *= self._saturation_scale(tau, pd)
+            tau += pd
         self._set_ctrl(tau)
+
+    def _saturation_scale(self, hold: np.ndarray, pd: np.ndarray) -> float:
+        """The largest s in [0, 1] with hold + s * pd inside every motor's ctrl range (0 if hold alone is not)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(pd > 0, (self._ctrl_high - hold) / pd, np.where(pd < 0, (self._ctrl_low - hold) / pd, np.inf))
+        return float(np.clip(np.min(room), 0.0, 1.0))
 
 
 def _view(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:

@@ -164,7 +164,7 @@ class Arm:
             candidates = gripper_candidates(model, joint_ids, actuator_ids)
             if len(candidates) > 1:
                 raise ArmSpecError(
-                    f"several actuators could be the gripper ({', '.join(model.actuator(a).name for a in candidates)}): name one"
+                    f"several actuators could be the gripper ({', '.join(model.actuator(a).name for a in candidates)}): name one with --gripper-actuator NAME (gripper_actuator= in the API)"
                 )
             gripper = candidates[0] if candidates else -1
 

@@ -4,7 +4,9 @@ The robot's root body is attached at the scene's mount ``robot0_base`` with the 
 ``robot0_``, like the bundled Panda: its own offset in its file is dropped (the root's origin sits
 on the mount, its rotation is kept) and ``--robot-pos`` / ``--robot-yaw`` move and turn the mount.
 A gripper from another file (``--gripper-xml``) is attached at the robot's flange first, with the
-prefix ``gripper0_``, the way robosuite composes robots and grippers. Every composed robot gets
+prefix ``gripper0_``, the way robosuite composes robots and grippers: the site or body ``--flange``
+names, else Menagerie's ``attachment_site`` on the last link, robosuite's ``right_hand`` body,
+the last link's only site, or the last link's frame, in that order. Every composed robot gets
 a TCP site ``robot0_tcp`` and a wrist camera ``robot0_eye_in_hand``, and the scene a ``home``
 keyframe (the robot's own, the given joints, or one found by IK: the end effector pointing down
 above the table centre in the best-conditioned posture), so the environment, tasks and recorder
@@ -28,7 +30,7 @@ import numpy as np
 
 from mjteleop.errors import MjteleopError
 from mjteleop.sim.home import find_home
-from mjteleop.sim.arm import Arm, chain_joints, joint_actuators
+from mjteleop.sim.arm import Arm, chain_joints, joint_actuators, subtree
 from mjteleop.sim.assets import model_path
 from mjteleop.sim.bundled import BUNDLED_FINGER, bundled_spec
 from mjteleop.sim.robot import PANDA, Robot
@@ -41,6 +43,7 @@ RENAMED_MOUNT = "robot0_mount"
 TCP_SITE = "tcp"
 GRIPPER_PREFIX = "gripper0_"
 FLANGE_SITE = "attachment_site"  # MuJoCo Menagerie's name for the flange
+FLANGE_BODY = "right_hand"  # robosuite's arms carry their flange as this body (offset and turned from the last link)
 # The automatic home: the end effector 20 cm above the table centre, pointing down (z down, x forward).
 HOME_POSITION = np.array([0.0, 0.0, 1.0])
 POINTING_DOWN = np.diag([1.0, -1.0, -1.0])
@@ -120,19 +123,27 @@ def compose(
     pos: Sequence[float] | None = None,
     yaw: float = 0.0,
     home_qpos: Sequence[float] | None = None,
+    flange: str | None = None,
+    gripper_actuator: str | None = None,
 ) -> tuple[Scene, list[str]]:
     """The scene with its bundled Panda replaced by ``robot``, and notes on what was decided.
 
     The end effector is the robot's (or the attached gripper's) site ``ee_site``, or the frame of
-    ``ee_body`` moved by ``ee_offset``. ``pos`` / ``yaw`` (deg) place the mount.
+    ``ee_body`` moved by ``ee_offset``. ``pos`` / ``yaw`` (deg) place the mount; ``flange`` (a
+    site or body of the robot) is where ``gripper`` goes; ``gripper_actuator`` names the gripper's
+    actuator where several could be it.
     """
+    if flange is not None and gripper is None:
+        raise CompositionError("--flange says where --gripper-xml attaches: add --gripper-xml PATH")
     with mujoco_warnings_once():
-        return _compose(scene_file, robot, ee_site, ee_body, ee_offset, gripper, pos, yaw, home_qpos)
+        return _compose(scene_file, robot, ee_site, ee_body, ee_offset, gripper, pos, yaw, home_qpos, flange,
+                        gripper_actuator)
 
 
 def _compose(scene_file: str | Path, robot: mujoco.MjSpec, ee_site: str | None, ee_body: str | None,
              ee_offset: Sequence[float] | None, gripper: mujoco.MjSpec | None, pos: Sequence[float] | None, yaw: float,
-             home_qpos: Sequence[float] | None) -> tuple[Scene, list[str]]:
+             home_qpos: Sequence[float] | None, flange: str | None,
+             gripper_actuator: str | None) -> tuple[Scene, list[str]]:
     scene = mujoco.MjSpec.from_file(str(scene_file))
     _remove_bundled_panda(scene)
     robot.option = scene.option  # the scene's physics options rule; aligned, attaching reports no conflict
@@ -141,7 +152,7 @@ def _compose(scene_file: str | Path, robot: mujoco.MjSpec, ee_site: str | None, 
         raise CompositionError("the robot file has no actuators: mjteleop drives an arm through its actuators")
     if gripper is not None:
         gripper.option = robot.option  # likewise: no attach conflict to report
-        notes.append(_attach_gripper(robot, gripper))
+        notes.append(_attach_gripper(robot, gripper, flange))
     standalone = _compile(robot)
     body, site = _end_effector(robot, standalone, ee_site, ee_body)
     _require_actuated_chain(standalone, int(standalone.site_bodyid[site]) if site >= 0 else standalone.body(body.name).id,
@@ -163,7 +174,7 @@ def _compose(scene_file: str | Path, robot: mujoco.MjSpec, ee_site: str | None, 
     mount.add_frame().attach_body(root, PREFIX, "")
     for key in list(scene.keys):  # the robot's own keys, namespaced; the scene gets one home
         scene.delete(key)
-    notes.append(_add_home(scene, standalone, home_qpos))
+    notes.append(_add_home(scene, standalone, home_qpos, gripper_actuator))
     return Scene.from_spec(scene), notes
 
 
@@ -181,6 +192,8 @@ class RobotOptions:
     robot_pos: Sequence[float] | None = None  # the mount's world position (default robosuite's)
     robot_yaw: float = 0.0  # deg about world z
     home_qpos: Sequence[float] | None = None  # arm joints of the home pose
+    flange: str | None = None  # the robot's site or body the gripper_xml attaches at (default: found)
+    gripper_actuator: str | None = None  # the gripper's actuator, where several could be it (default: found)
 
 
 def task_scene(task: str, options: RobotOptions = RobotOptions()) -> tuple[Scene | None, Robot, list[str]]:
@@ -189,6 +202,7 @@ def task_scene(task: str, options: RobotOptions = RobotOptions()) -> tuple[Scene
         raise CompositionError(f"unknown task {task!r}; choose one of: {', '.join(TASKS)}")
     scene_file = model_path(TASKS[task].scene)
     o = options
+    _check_numbers(o)
     placement = dict(pos=o.robot_pos, yaw=o.robot_yaw, home_qpos=o.home_qpos)
     if o.robot_xml is not None:
         if (o.ee_site is None) == (o.ee_body is None):
@@ -197,10 +211,13 @@ def task_scene(task: str, options: RobotOptions = RobotOptions()) -> tuple[Scene
             raise CompositionError("--ee-offset goes with --ee-body")
         gripper = load_robot_spec(o.gripper_xml) if o.gripper_xml is not None else None
         scene, notes = compose(scene_file, load_robot_spec(o.robot_xml), o.ee_site, ee_body=o.ee_body,
-                               ee_offset=o.ee_offset, gripper=gripper, **placement)
-        return scene, Robot(Path(o.robot_xml).stem, PREFIX + TCP_SITE, gripper_open=o.gripper_open), notes
-    if o.ee_site is not None or o.ee_body is not None or o.gripper_xml is not None:
-        raise CompositionError("--ee-site, --ee-body and --gripper-xml go with --robot-xml")
+                               ee_offset=o.ee_offset, gripper=gripper, flange=o.flange,
+                               gripper_actuator=o.gripper_actuator, **placement)
+        actuator = None if o.gripper_actuator is None else scene_actuator(scene.model, o.gripper_actuator)
+        return scene, Robot(Path(o.robot_xml).stem, PREFIX + TCP_SITE, gripper_actuator=actuator,
+                            gripper_open=o.gripper_open), notes
+    if any(v is not None for v in (o.ee_site, o.ee_body, o.gripper_xml, o.flange, o.gripper_actuator)):
+        raise CompositionError("--ee-site, --ee-body, --gripper-xml, --flange and --gripper-actuator go with --robot-xml")
     if o.robot == "panda":
         panda = replace(PANDA, gripper_open=o.gripper_open)
         if o.robot_pos is None and o.robot_yaw == 0.0 and o.home_qpos is None:
@@ -211,6 +228,38 @@ def task_scene(task: str, options: RobotOptions = RobotOptions()) -> tuple[Scene
         return scene, Robot("menagerie-panda", PREFIX + TCP_SITE, velocity_limits=PANDA.velocity_limits,
                             gripper_open=o.gripper_open), notes
     raise CompositionError(f"unknown robot {o.robot!r}; choose one of: {', '.join(ROBOTS)}, or give --robot-xml")
+
+
+# How far the numbers of the robot options may go: beyond these a value is a typo, not a placement.
+MAX_PLACEMENT = 10.0  # m from the world origin (the table is at it)
+MAX_EE_OFFSET = 1.0  # m from the end-effector body
+MAX_YAW = 360.0  # deg
+MAX_JOINT = 100.0  # rad (or m) for an unlimited joint's home
+
+
+def _check_numbers(o: RobotOptions) -> None:
+    """Non-finite or absurd placement, yaw, offset and home values are refused before anything is built."""
+    for flag, values, bound, unit in (("--robot-pos", o.robot_pos, MAX_PLACEMENT, " m"),
+                                      ("--robot-yaw", None if o.robot_yaw is None else (o.robot_yaw,), MAX_YAW, " deg"),
+                                      ("--ee-offset", o.ee_offset, MAX_EE_OFFSET, " m"),
+                                      ("--home-qpos", o.home_qpos, MAX_JOINT, "")):
+        if values is None:
+            continue
+        array = np.asarray(values, dtype=float)
+        if not np.all(np.isfinite(array)):
+            raise CompositionError(f"{flag} {','.join(f'{v:g}' for v in array)}: every value must be a finite number")
+        if np.any(np.abs(array) > bound):
+            raise CompositionError(f"{flag} {','.join(f'{v:g}' for v in array)}: each value must be within "
+                                   f"+-{bound:g}{unit}")
+
+
+def scene_actuator(model: mujoco.MjModel, name: str) -> str:
+    """The composed scene's name of a robot or gripper actuator given as in its file (or as composed)."""
+    for candidate in (name, PREFIX + name, PREFIX + GRIPPER_PREFIX + name):
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, candidate) >= 0:
+            return candidate
+    names = ", ".join(n for i in range(model.nu) if (n := model.actuator(i).name).startswith(PREFIX))
+    raise CompositionError(f"--gripper-actuator {name!r}: the robot has no actuator of that name; its actuators: {names}")
 
 
 def _placed_panda(name: str, pos: Sequence[float] | None, yaw: float, home_qpos: Sequence[float] | None) -> Scene:
@@ -336,25 +385,41 @@ def _add_wrist_camera(robot: mujoco.MjSpec, model: mujoco.MjModel, body: mujoco.
     body.add_camera(name=WRIST_CAMERA, pos=pos, quat=quat, fovy=WRIST_CAMERA_FOVY)
 
 
-def _attach_gripper(robot: mujoco.MjSpec, gripper: mujoco.MjSpec) -> str:
+def _attach_gripper(robot: mujoco.MjSpec, gripper: mujoco.MjSpec, flange: str | None = None) -> str:
     """Attach the gripper of ``gripper``'s file at the robot's flange; returns a note saying where."""
     robot_model, gripper_model = _compile(robot), _compile(gripper)
     root = _gripper_root(gripper_model)
     part = gripper.body(gripper_model.body(root).name)
     part.pos = np.zeros(3)  # the gripper's mount frame goes onto the flange frame
     part.quat = np.array([1.0, 0.0, 0.0, 0.0])
-    flange_body = _last_link(robot_model)
-    sites = [i for i in range(robot_model.nsite) if robot_model.site_bodyid[i] == flange_body]
-    named = [i for i in sites if robot_model.site(i).name == FLANGE_SITE]
-    if named or len(sites) == 1:
-        flange = robot_model.site((named or sites)[0]).name
-        robot.site(flange).attach_body(part, GRIPPER_PREFIX, "")
-        where = f"site {flange!r}"
+    kind, name = _flange(robot_model, flange)
+    if kind == "site":
+        robot.site(name).attach_body(part, GRIPPER_PREFIX, "")
     else:
-        flange = robot_model.body(flange_body).name
-        robot.body(flange).add_frame().attach_body(part, GRIPPER_PREFIX, "")
-        where = f"body {flange!r}"
-    return f"gripper: {gripper_model.body(root).name!r} and below attached at the robot's {where} (prefix {GRIPPER_PREFIX})"
+        robot.body(name).add_frame().attach_body(part, GRIPPER_PREFIX, "")
+    return f"gripper: {gripper_model.body(root).name!r} and below attached at the robot's {kind} {name!r} (prefix {GRIPPER_PREFIX})"
+
+
+def _flange(model: mujoco.MjModel, flange: str | None) -> tuple[str, str]:
+    """("site" or "body", name) of where a gripper goes: the given name, else the conventions in order."""
+    if flange is not None:
+        for kind, obj in (("site", mujoco.mjtObj.mjOBJ_SITE), ("body", mujoco.mjtObj.mjOBJ_BODY)):
+            if mujoco.mj_name2id(model, obj, flange) >= 0 and (kind == "site" or flange != model.body(0).name):
+                return kind, flange
+        bodies = ", ".join(model.body(i).name for i in range(1, model.nbody) if model.body(i).name)
+        raise CompositionError(f"--flange {flange!r}: the robot has no site or body of that name; its sites: {_sites(model)}; "
+                               f"its bodies: {bodies}")
+    last = _last_link(model)
+    sites = [i for i in range(model.nsite) if model.site_bodyid[i] == last]
+    named = [i for i in sites if model.site(i).name == FLANGE_SITE]
+    if named:
+        return "site", FLANGE_SITE
+    hand = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, FLANGE_BODY)
+    if hand >= 0 and hand in subtree(model, last):
+        return "body", FLANGE_BODY
+    if len(sites) == 1 and model.site(sites[0]).name:
+        return "site", model.site(sites[0]).name
+    return "body", model.body(last).name
 
 
 def _jointed(model: mujoco.MjModel) -> np.ndarray:
@@ -405,7 +470,8 @@ def _name_geoms(robot: mujoco.MjSpec) -> None:
                 geom.name = f"{body.name or 'body'}_geom{k}"
 
 
-def _add_home(scene: mujoco.MjSpec, robot: mujoco.MjModel, home_qpos: Sequence[float] | None) -> str:
+def _add_home(scene: mujoco.MjSpec, robot: mujoco.MjModel, home_qpos: Sequence[float] | None,
+              gripper_actuator: str | None) -> str:
     """The scene's ``home`` key (given joints, the robot's own home, or one found by IK); returns the note."""
     try:
         model = scene.compile()
@@ -428,7 +494,8 @@ def _add_home(scene: mujoco.MjSpec, robot: mujoco.MjModel, home_qpos: Sequence[f
         if scene_act < 0:
             continue
         ctrl[scene_act] = robot.key_ctrl[key, a] if key >= 0 else 0.0
-    arm = Arm.find(model, PREFIX + TCP_SITE, home_key=None)
+    gripper = None if gripper_actuator is None else scene_actuator(model, gripper_actuator)
+    arm = Arm.find(model, PREFIX + TCP_SITE, gripper_actuator=gripper, home_key=None)
     if home_qpos is not None:
         qpos[arm.qpos_adr] = _checked_home(home_qpos, arm)
         note = "home: the given --home-qpos"

@@ -15,6 +15,7 @@ ATTEMPTS = 8  # starting postures tried (mid-range first, then seeded random one
 ITERATIONS = 300  # IK iterations per attempt
 POSITION_TOLERANCE = 1e-3  # m
 ANGLE_TOLERANCE = 1e-2  # rad
+LIMIT_MARGIN = 0.05  # rad (or m) the home keeps from the arm's joint limits (a quarter of a narrower range)
 
 
 class HomeError(MjteleopError):
@@ -49,7 +50,7 @@ def find_home(model: mujoco.MjModel, arm: Arm, position: np.ndarray, rotation: n
                            lm_damping=1e-3)
     frame.set_target(target)
     posture = mink.PostureTask(model, cost=1e-3)
-    limits = [mink.ConfigurationLimit(model, min_distance_from_limits=0.05)]
+    limits = [_arm_limits(model, arm)]
     configuration = mink.Configuration(model)
     best: Home | None = None
     for attempt in range(ATTEMPTS):
@@ -58,11 +59,14 @@ def find_home(model: mujoco.MjModel, arm: Arm, position: np.ndarray, rotation: n
         start[arm.qpos_adr] = mid if attempt == 0 else rng.uniform(finite_low, finite_high)
         configuration.update(start)
         posture.set_target(start)
-        for iteration in range(ITERATIONS):
-            velocity = mink.solve_ik(configuration, [frame, posture], 0.1, "daqp", damping=1e-3, limits=limits)
-            configuration.integrate_inplace(velocity, 0.1)
-            if iteration % 20 == 19 and _reached(frame.compute_error(configuration), orientation_cost, 0.1):
-                break
+        try:
+            for iteration in range(ITERATIONS):
+                velocity = mink.solve_ik(configuration, [frame, posture], 0.1, "daqp", damping=1e-3, limits=limits)
+                configuration.integrate_inplace(velocity, 0.1)
+                if iteration % 20 == 19 and _reached(frame.compute_error(configuration), orientation_cost, 0.1):
+                    break
+        except mink.exceptions.NoSolutionFound:  # this start's QP became infeasible: try the next one
+            continue
         if not _reached(frame.compute_error(configuration), orientation_cost):
             continue
         q = configuration.q[arm.qpos_adr].copy()
@@ -76,10 +80,27 @@ def find_home(model: mujoco.MjModel, arm: Arm, position: np.ndarray, rotation: n
             best = home
     if best is None:
         raise HomeError(
-            f"no arm posture puts {arm.frame_name(model)!r} at {np.round(position, 3).tolist()} pointing down "
-            f"(tried {ATTEMPTS} starts); give the home joints with --home-qpos"
+            f"no home found: use --home-qpos Q1,...,Q{arm.dof} (no arm posture puts {arm.frame_name(model)!r} at "
+            f"{np.round(position, 3).tolist()} pointing down within the joint limits; {ATTEMPTS} starts tried)"
         )
     return best
+
+
+def _arm_limits(model: mujoco.MjModel, arm: Arm) -> mink.ConfigurationLimit:
+    """mink's joint limits with only the arm's binding, each kept LIMIT_MARGIN inside (a quarter of a narrow range).
+
+    A finger's 4 cm slide or a range given in degrees where radians were meant is narrower than
+    twice a fixed margin, which makes every QP infeasible.
+    """
+    limit = mink.ConfigurationLimit(model)
+    others = np.setdiff1d(np.arange(model.nq), arm.qpos_adr)
+    limit.lower[others] = -mujoco.mjMAXVAL
+    limit.upper[others] = mujoco.mjMAXVAL
+    low, high = arm.joint_range.T
+    margin = np.minimum(LIMIT_MARGIN, 0.25 * (high - low))
+    limit.lower[arm.qpos_adr] = np.where(np.isfinite(low), low + margin, -mujoco.mjMAXVAL)
+    limit.upper[arm.qpos_adr] = np.where(np.isfinite(high), high - margin, mujoco.mjMAXVAL)
+    return limit
 
 
 def _reached(error: np.ndarray, orientation_cost: float, scale: float = 1.0) -> bool:

@@ -36,8 +36,10 @@ import h5py
 import mujoco
 import numpy as np
 
+from mjteleop.data.bounded_compile import CompileBoundError, check_compiles, prepare
 from mjteleop.data.foreign_assets import relocate_assets
 from mjteleop.errors import MjteleopError
+from mjteleop.paths import regular_file
 from mjteleop.sim.scene import Scene, SceneError
 
 DATA = "data"
@@ -107,6 +109,7 @@ def open_file(path: str | Path, mode: str = "r") -> h5py.File:
         raise DataError(f"{path}: no such file")
     if path.is_dir():
         raise DataError(f"{path}: is a folder, not an HDF5 file")
+    regular_file(path, DataError)
     if not h5py.is_hdf5(path):
         raise DataError(f"{path}: not an HDF5 file")
     try:
@@ -209,7 +212,13 @@ def read_demo(f: h5py.File, name: str, structure_checked: bool = False, assets: 
     except (UnicodeDecodeError, OSError, TypeError) as exc:
         raise DataError(f"{where} has a text attribute that is not valid UTF-8 (damaged)") from exc
     try:
-        scene = Scene.from_xml(relocate_assets(model_file, assets, where))
+        xml = relocate_assets(model_file, assets, where)
+        if not _written_by_mjteleop(path):  # bounded in a child first: a file from elsewhere can expand without end
+            _prepare_models(f, assets)
+            check_compiles(xml, where)
+        scene = Scene.from_xml(xml)
+    except CompileBoundError as exc:
+        raise DataError(str(exc)) from exc
     except ET.ParseError as exc:
         raise DataError(f"{where} model_file is not XML ({exc})") from exc
     except SceneError as exc:
@@ -239,6 +248,31 @@ def read_demo(f: h5py.File, name: str, structure_checked: bool = False, assets: 
     except (json.JSONDecodeError, RecursionError) as exc:
         raise DataError(f"{where} task_params is not JSON") from exc
     return Demo(name, model_file, states, actions, physics, flags, params, scene)
+
+
+def _prepare_models(f: h5py.File, assets: Path | None) -> None:
+    """Every demo's model_file of ``f`` tried in one bounded child (once per file and process), not one child per demo."""
+    key = (f.filename, os.stat(f.filename).st_mtime_ns)
+    if key in _prepared:
+        return
+    _prepared.add(key)
+    xmls = []
+    for name in f[DATA]:
+        try:
+            xmls.append(relocate_assets(attr_text(f[DATA][name].attrs["model_file"]), assets, name))
+        except Exception:  # noqa: BLE001 - a demo that cannot even be read is reported when its turn comes
+            continue
+    prepare(xmls)
+
+
+_prepared: set[tuple[str, int]] = set()
+
+
+def _written_by_mjteleop(path: str) -> bool:
+    """The writer stamp of :func:`mjteleop.data.check.mark_checked`: this version was written and verified here."""
+    from mjteleop.data.check import is_checked  # check.py builds on this module
+
+    return is_checked(path)
 
 
 def model_checksum(model_file: str, task_params: str) -> str:

@@ -38,6 +38,7 @@ from mjteleop.data.layout import (
 from mjteleop.env import TeleopEnv
 from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
 from mjteleop.robosuite import env_info as robosuite_env
+from mjteleop.paths import refuse_special
 from mjteleop.session import EpisodeResult
 from mjteleop.tasks import TASKS
 
@@ -255,6 +256,7 @@ class HDF5Recorder:
         path = self.path
         if path.is_dir():
             raise DataError(f"{path}: is a folder")
+        refuse_special(path, DataError)  # replacing /dev/zero or a FIFO with a new file is never meant
         self._file = AtomicFile(path)
         try:
             next_index = 1

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from mjteleop.devices.device import DeviceError
+from mjteleop.paths import read_limited
 
 # SDL_GameControllerAxis and SDL_GameControllerButton values, by SDL's own mapping-string names.
 SDL_AXES: dict[str, int] = {
@@ -142,13 +143,16 @@ _XBOX_AXES = {
 _XBOX_BUTTONS = {"gripper": "x", "reset": "y", "pause": "start", "quit": "back", "switch_arm": "", "rewind": "dpleft", "takeover": ""}
 
 
+MAX_MAPPING_BYTES = 1 << 20  # a mapping is a few hundred bytes; /dev/zero or a log file is not one
+
+
 def read_mapping_file(path: str | Path) -> dict[str, Any]:
     """Parse a ``.toml`` or ``.json`` mapping file into a table, or raise :class:`MappingError`."""
     path = Path(path)
+    if not path.exists():
+        raise MappingError(f"cannot read mapping file {path}: No such file or directory")
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as error:
-        raise MappingError(f"cannot read mapping file {path}: {error.strerror}") from None
+        text = read_limited(path, MAX_MAPPING_BYTES, MappingError, "mapping file ").decode("utf-8")
     except UnicodeDecodeError:
         raise MappingError(f"{path.name}: not UTF-8 text (mapping files are TOML or JSON)") from None
     suffix = path.suffix.lower()

@@ -14,6 +14,7 @@ import numpy as np
 
 from mjteleop.devices.device import Observation
 from mjteleop.devices.policy import PolicyError
+from mjteleop.paths import regular_file
 
 
 class RobomimicPolicy:
@@ -21,8 +22,9 @@ class RobomimicPolicy:
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        if not self.path.is_file():
+        if not self.path.exists():
             raise PolicyError(f"--policy robomimic:{path}: no such checkpoint file")
+        regular_file(self.path, PolicyError, "--policy robomimic:")
         try:
             import torch
             import robomimic.utils.file_utils as file_utils

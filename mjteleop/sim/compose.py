@@ -21,6 +21,7 @@ import importlib
 import io
 import math
 import warnings
+import xml.etree.ElementTree as ElementTree
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -29,6 +30,7 @@ import mujoco
 import numpy as np
 
 from mjteleop.errors import MjteleopError
+from mjteleop.paths import regular_file
 from mjteleop.sim.home import find_home
 from mjteleop.sim.arm import Arm, chain_joints, joint_actuators, subtree
 from mjteleop.sim.assets import model_path
@@ -71,12 +73,24 @@ class RobotDescriptionError(MjteleopError):
 def load_robot_spec(path: str | Path) -> mujoco.MjSpec:
     """Parse a robot MJCF with its asset file paths made absolute, so they resolve from anywhere."""
     path = Path(path).resolve()
-    if not path.is_file():  # before MuJoCo, which would print its own warning line first
-        raise CompositionError(f"{path}: {'is a folder, not an MJCF file' if path.is_dir() else 'no such file'}")
+    if path.is_dir():  # before MuJoCo, which would print its own warning line first
+        raise CompositionError(f"{path}: is a folder, not an MJCF file")
+    regular_file(path, CompositionError)
+    _check_includes(path)
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)  # MuJoCo's "WARNING: ..." lines go into ours
     try:
         spec = mujoco.MjSpec.from_file(str(path))
     except ValueError as exc:
-        raise CompositionError(f"{path}: {str(exc).splitlines()[0]}") from exc
+        said = f" (MuJoCo: {' '.join(messages[0].split())})" if messages else ""
+        raise CompositionError(f"{path}: {str(exc).splitlines()[0]}{said}") from exc
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    for message in messages:
+        if "NaN" in message:  # MuJoCo reads on after it: a NaN anywhere in a robot is never meant
+            raise CompositionError(f"{path}: {' '.join(message.split())}")
+        warnings.warn(f"{path.name}: {' '.join(message.split())}", stacklevel=2)
     folder = path.parent
     dirs = {"meshes": spec.meshdir, "hfields": spec.meshdir, "skins": spec.meshdir, "textures": spec.texturedir}
     for kind, subdir in dirs.items():
@@ -86,6 +100,24 @@ def load_robot_spec(path: str | Path) -> mujoco.MjSpec:
     spec.meshdir = ""
     spec.texturedir = ""
     return spec
+
+
+MAX_INCLUDE_DEPTH = 20
+
+
+def _check_includes(path: Path, depth: int = 0) -> None:
+    """Every ``<include file=...>`` names a regular file: an include of /dev/stdin or a FIFO would block the parser."""
+    if depth > MAX_INCLUDE_DEPTH:
+        raise CompositionError(f"{path}: includes nested more than {MAX_INCLUDE_DEPTH} deep")
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError, RecursionError):
+        return  # MuJoCo's parser says what is wrong with it
+    for include in root.iter("include"):
+        name = include.get("file")
+        if name:
+            target = regular_file(path.parent / name, CompositionError, f"{path}: <include> ")
+            _check_includes(target, depth + 1)
 
 
 def menagerie_panda_path() -> Path:

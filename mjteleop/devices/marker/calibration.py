@@ -40,7 +40,9 @@ from typing import Any
 import numpy as np
 
 from mjteleop.devices.device import DeviceError
+from mjteleop.paths import read_limited
 
+MAX_CALIBRATION_BYTES = 1 << 20  # a calibration is a few lines of TOML
 FACING_USER = ((0.0, 0.0, -1.0), (1.0, 0.0, 0.0), (0.0, -1.0, 0.0))
 
 # TOML key -> Calibration field, per table.
@@ -120,12 +122,11 @@ class Calibration:
     def load(cls, path: str | Path) -> Calibration:
         """Read a TOML calibration file; raise CalibrationError with a one-line reason."""
         path = Path(path)
+        if not path.exists():
+            raise CalibrationError(f"calibration file not found: {path}")
         try:
-            with path.open("rb") as file:
-                tables = tomllib.load(file)
-        except FileNotFoundError:
-            raise CalibrationError(f"calibration file not found: {path}") from None
-        except (OSError, tomllib.TOMLDecodeError) as error:
+            tables = tomllib.loads(read_limited(path, MAX_CALIBRATION_BYTES, CalibrationError, "calibration file ").decode())
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
             raise CalibrationError(f"cannot read calibration {path}: {error}") from None
         values: dict[str, Any] = {}
         for table, content in tables.items():

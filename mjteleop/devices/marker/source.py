@@ -18,6 +18,7 @@ import numpy as np
 
 from mjteleop.devices.device import DeviceError
 from mjteleop.devices.marker.opencv import require_cv2, silenced
+from mjteleop.paths import regular_file
 
 Frame = tuple[np.ndarray, float]
 
@@ -75,8 +76,9 @@ class VideoSource(FrameSource):
     def __init__(self, path: str | Path) -> None:
         cv2 = require_cv2()
         self.path = Path(path)
-        if not self.path.is_file():
+        if not self.path.exists():
             raise DeviceError(f"marker video not found: {self.path}")
+        regular_file(self.path, DeviceError, "marker video ")
         self._capture = cv2.VideoCapture(str(self.path))
         if not self._capture.isOpened():
             raise DeviceError(f"cannot decode marker video {self.path}")

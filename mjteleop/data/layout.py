@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 import h5py
+from h5py._hl.filters import guess_chunk  # the chunk shape h5py gives a dataset without one
 import mujoco
 import numpy as np
 
@@ -391,6 +392,27 @@ def write_demo(
         sub = group.create_group(prefix)
         for key, value in values.items():
             sub.create_dataset(key, data=value, fletcher32=True)
+
+
+DATASET_OVERHEAD = 8192  # bytes of HDF5 metadata per dataset beyond its chunks (object header, B-tree node)
+CHUNK_OVERHEAD = 64  # bytes of chunk index per chunk
+
+
+def stored_bytes(value: np.ndarray) -> int:
+    """What HDF5 allocates for ``value`` written as :func:`write_demo` writes it, at most.
+
+    fletcher32 makes every dataset chunked (h5py picks the chunk shape), and a partial chunk at the
+    end of each axis takes a whole chunk: 30 frames of an 84 px image store 42% more than their
+    bytes. The writer reserves this before HDF5 writes, because libhdf5 crashes the process when a
+    write fails for want of space.
+    """
+    value = np.asarray(value)
+    if value.size == 0:
+        return DATASET_OVERHEAD
+    chunks = guess_chunk(value.shape, None, value.dtype.itemsize) if value.ndim else ()
+    count = int(np.prod([-(-n // c) for n, c in zip(value.shape, chunks)])) if chunks else 1
+    per_chunk = int(np.prod(chunks)) * value.dtype.itemsize if chunks else value.nbytes
+    return count * (per_chunk + 4 + CHUNK_OVERHEAD) + DATASET_OVERHEAD  # 4: each chunk's fletcher32 checksum
 
 
 def update_index(f: h5py.File, added: int = 0) -> None:

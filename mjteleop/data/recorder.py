@@ -32,6 +32,7 @@ from mjteleop.data.layout import (
     demo_names,
     open_file,
     package_version,
+    stored_bytes,
     update_index,
     write_demo,
 )
@@ -117,7 +118,8 @@ class _EpisodeBuffer:
     def capacity_bytes(self) -> int:
         """What a full-horizon episode adds to the file, at most."""
         arrays = [self.states, self.physics, self.actions, self.rewards, self.success, *self.obs.values(), *self.next_obs.values()]
-        return sum(a.nbytes for a in arrays) + 2 * sum(f.nbytes for f in self.frames.values()) + EPISODE_OVERHEAD
+        frames = sum(stored_bytes(f[1:]) for f in self.frames.values())  # obs and next_obs: a horizon of frames each
+        return sum(stored_bytes(a) for a in arrays) + 2 * frames + EPISODE_OVERHEAD
 
     @property
     def keys(self) -> list[str]:
@@ -357,7 +359,7 @@ class HDF5Recorder:
             write_demo(f, name, arrays, obs, next_obs, attrs)
             update_index(f, added=len(arrays["actions"]))
 
-        needed = sum(a.nbytes for a in (*arrays.values(), *obs.values(), *next_obs.values())) + EPISODE_OVERHEAD
+        needed = sum(stored_bytes(a) for a in (*arrays.values(), *obs.values(), *next_obs.values())) + EPISODE_OVERHEAD
         with _signals_held():
             try:
                 self._file.apply(edit, needed)

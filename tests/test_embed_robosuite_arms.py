@@ -75,3 +75,34 @@ def test_flange_mistakes_are_one_line(args, message):
                "--render", "none", "--episodes", "1")
     print(proc.stderr)
     assert proc.returncode == 2 and message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_a_saturated_torque_pd_keeps_its_direction():
+    """Kinova Gen3 + 2F-85: a 0.3 rad jump of every joint target asks for more than the 32/13 Nm motors give.
+
+    The PD part is scaled for all joints together until the first motor is at its limit, so the
+    torque beyond gravity stays parallel to the PD's; MuJoCo's joint-by-joint clipping did not.
+    """
+    from mjteleop.env import TeleopEnv
+
+    scene, robot, _ = task_scene("lift", RobotOptions(robot_xml=robosuite_arm("kinova3"), gripper_xml=hil_gripper(),
+                                                      ee_site="pinch"))
+    env = TeleopEnv("lift", robot=robot, scene=scene)
+    env.reset(0)
+    model, data, arm, driver = env.model, env.data, env.arm, env.controller.driver
+    mujoco.mj_forward(model, data)
+    q = data.qpos[arm.qpos_adr].copy()
+    target = q + 0.3
+    driver.write(target)
+    ctrl = data.ctrl[arm.actuator_ids].copy()
+    hold = data.qfrc_bias[arm.dof_adr]
+    pd = driver.inertia @ (driver.kp * (target - q) - driver.kd * data.qvel[arm.dof_adr])
+    limits = model.actuator_ctrlrange[arm.actuator_ids, 1]
+    applied = ctrl - hold
+    cosine = applied @ pd / (np.linalg.norm(applied) * np.linalg.norm(pd))
+    scale = np.linalg.norm(applied) / np.linalg.norm(pd)
+    print(f"asked {np.round(np.abs(hold + pd) / limits, 1)} x the limits; written {np.round(np.abs(ctrl) / limits, 3)}; "
+          f"PD scaled by {scale:.4f}, cosine to the PD {cosine:.9f}")
+    assert np.max(np.abs(hold + pd) / limits) > 2.0  # far beyond what the motors give
+    assert np.all(np.abs(ctrl) <= limits + 1e-9) and np.isclose(np.max(np.abs(ctrl) / limits), 1.0)
+    assert cosine > 1 - 1e-9 and 0.0 < scale < 1.0

@@ -48,9 +48,10 @@ PATH_ARGUMENTS = {
     "export-images": (["export-images", "{path}", "--cameras", "agentview"], "{path}"),
     "--out": (["lift", *SCRIPTED, "--out", "{path}"], "{path}"),
     "--out --overwrite": (["lift", *SCRIPTED, "--out", "{path}", "--overwrite"], "{path}"),
+    "--video": (["lift", "--device", "scripted", "--episodes", "1", "--max-fr", "0", "--video", "{path}"], "{path}"),
 }
-# /dev/zero only where the path is read: an --out --overwrite of it on a build without the check would replace the device
-READ_ONLY = [name for name in PATH_ARGUMENTS if not name.startswith("--out")]
+# /dev/zero only where the path is read: an --out --overwrite or --video of it on a build without the check would replace it
+READ_ONLY = [name for name in PATH_ARGUMENTS if not name.startswith(("--out", "--video"))]
 
 
 def run_with(name: str, path: Path, tmp_path: Path):

@@ -8,6 +8,7 @@ from types import TracebackType
 import numpy as np
 
 from mjteleop.errors import MjteleopError
+from mjteleop.paths import refuse_special
 
 
 class VideoError(MjteleopError):
@@ -25,6 +26,7 @@ class VideoWriter:
         self.path = Path(path)
         if not self.path.parent.is_dir():
             raise VideoError(f"{self.path}: folder {self.path.parent} does not exist")
+        refuse_special(self.path, VideoError)  # ffmpeg would block on a FIFO or replace a device's name
         try:
             self._writer = imageio.get_writer(str(self.path), fps=fps, codec="libx264", quality=7, macro_block_size=1)
         except (OSError, RuntimeError, ImportError) as exc:

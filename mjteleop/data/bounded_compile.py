@@ -122,6 +122,7 @@ def _compile_in_child(xmls: list[str], bounds: CompileBounds) -> list[str]:
         status = 0
         try:
             os.close(read_end)
+            _die_with_parent()
             mujoco.set_mju_user_warning(lambda message: None)  # the parent reports; the child stays quiet
             if bounds.memory_mb and resource is not None:
                 _limit_address_space(bounds.memory_mb)
@@ -186,6 +187,16 @@ def _child_compile(xml: str, memory_mb: float) -> str:
     except MemoryError:
         return "memory"
     return "ok"
+
+
+def _die_with_parent() -> None:
+    """Linux: the kernel kills the child when the parent dies (nobody else would end a hostile compile)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _limit_address_space(memory_mb: float) -> None:

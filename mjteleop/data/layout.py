@@ -33,11 +33,14 @@ from pathlib import Path
 from typing import Any
 
 import h5py
+from h5py._hl.filters import guess_chunk  # the chunk shape h5py gives a dataset without one
 import mujoco
 import numpy as np
 
+from mjteleop.data.bounded_compile import CompileBoundError, check_compiles, prepare
 from mjteleop.data.foreign_assets import relocate_assets
 from mjteleop.errors import MjteleopError
+from mjteleop.paths import regular_file
 from mjteleop.sim.scene import Scene, SceneError
 
 DATA = "data"
@@ -107,6 +110,7 @@ def open_file(path: str | Path, mode: str = "r") -> h5py.File:
         raise DataError(f"{path}: no such file")
     if path.is_dir():
         raise DataError(f"{path}: is a folder, not an HDF5 file")
+    regular_file(path, DataError)
     if not h5py.is_hdf5(path):
         raise DataError(f"{path}: not an HDF5 file")
     try:
@@ -209,7 +213,13 @@ def read_demo(f: h5py.File, name: str, structure_checked: bool = False, assets: 
     except (UnicodeDecodeError, OSError, TypeError) as exc:
         raise DataError(f"{where} has a text attribute that is not valid UTF-8 (damaged)") from exc
     try:
-        scene = Scene.from_xml(relocate_assets(model_file, assets, where))
+        xml = relocate_assets(model_file, assets, where)
+        if not _written_by_mjteleop(path):  # bounded in a child first: a file from elsewhere can expand without end
+            _prepare_models(f, assets)
+            check_compiles(xml, where)
+        scene = Scene.from_xml(xml)
+    except CompileBoundError as exc:
+        raise DataError(str(exc)) from exc
     except ET.ParseError as exc:
         raise DataError(f"{where} model_file is not XML ({exc})") from exc
     except SceneError as exc:
@@ -239,6 +249,31 @@ def read_demo(f: h5py.File, name: str, structure_checked: bool = False, assets: 
     except (json.JSONDecodeError, RecursionError) as exc:
         raise DataError(f"{where} task_params is not JSON") from exc
     return Demo(name, model_file, states, actions, physics, flags, params, scene)
+
+
+def _prepare_models(f: h5py.File, assets: Path | None) -> None:
+    """Every demo's model_file of ``f`` tried in one bounded child (once per file and process), not one child per demo."""
+    key = (f.filename, os.stat(f.filename).st_mtime_ns)
+    if key in _prepared:
+        return
+    _prepared.add(key)
+    xmls = []
+    for name in f[DATA]:
+        try:
+            xmls.append(relocate_assets(attr_text(f[DATA][name].attrs["model_file"]), assets, name))
+        except Exception:  # noqa: BLE001 - a demo that cannot even be read is reported when its turn comes
+            continue
+    prepare(xmls)
+
+
+_prepared: set[tuple[str, int]] = set()
+
+
+def _written_by_mjteleop(path: str) -> bool:
+    """The writer stamp of :func:`mjteleop.data.check.mark_checked`: this version was written and verified here."""
+    from mjteleop.data.check import is_checked  # check.py builds on this module
+
+    return is_checked(path)
 
 
 def model_checksum(model_file: str, task_params: str) -> str:
@@ -370,6 +405,27 @@ def write_demo(
         sub = group.create_group(prefix)
         for key, value in values.items():
             sub.create_dataset(key, data=value, fletcher32=True)
+
+
+DATASET_OVERHEAD = 8192  # bytes of HDF5 metadata per dataset beyond its chunks (object header, B-tree node)
+CHUNK_OVERHEAD = 64  # bytes of chunk index per chunk
+
+
+def stored_bytes(value: np.ndarray) -> int:
+    """What HDF5 allocates for ``value`` written as :func:`write_demo` writes it, at most.
+
+    fletcher32 makes every dataset chunked (h5py picks the chunk shape), and a partial chunk at the
+    end of each axis takes a whole chunk: 30 frames of an 84 px image store 42% more than their
+    bytes. The writer reserves this before HDF5 writes, because libhdf5 crashes the process when a
+    write fails for want of space.
+    """
+    value = np.asarray(value)
+    if value.size == 0:
+        return DATASET_OVERHEAD
+    chunks = guess_chunk(value.shape, None, value.dtype.itemsize) if value.ndim else ()
+    count = int(np.prod([-(-n // c) for n, c in zip(value.shape, chunks)])) if chunks else 1
+    per_chunk = int(np.prod(chunks)) * value.dtype.itemsize if chunks else value.nbytes
+    return count * (per_chunk + 4 + CHUNK_OVERHEAD) + DATASET_OVERHEAD  # 4: each chunk's fletcher32 checksum
 
 
 def update_index(f: h5py.File, added: int = 0) -> None:

@@ -23,7 +23,7 @@ from mjteleop.sim.actuation import (
     make_driver,
 )
 from mjteleop.sim.arm import Arm, ArmSpecError, actuator_joints, chain_joints, gripper_candidates, joint_actuators, name2id
-from mjteleop.sim.gripper import OpenEnd, infer_open_ends, parse_open_ends
+from mjteleop.sim.gripper import infer_open_ends, parse_open_ends
 from mjteleop.sim.robot import hand_geoms
 
 log = logging.getLogger("mjteleop")

@@ -45,3 +45,41 @@ _EXPERT = ScriptedExpert("lift", seed=0)
 def six_values(obs: dict[str, np.ndarray]) -> np.ndarray:
     """A broken policy: one value short."""
     return np.zeros(6)
+
+
+def normalising(obs: dict[str, np.ndarray]) -> np.ndarray:
+    """The expert, then an in-place edit of the observation it was handed (as a normalising policy does)."""
+    action = expert(obs)
+    obs["robot0_eef_pos"] -= 1.0
+    obs["cube_pos"][:] = 0.0
+    obs["object"] *= 2.0
+    return action
+
+
+normalising.reset = expert.reset  # type: ignore[attr-defined]
+
+
+class Failing:
+    """The expert, until it raises ``error`` at ``step`` of ``episode`` (in reset() when ``step`` is None)."""
+
+    def __init__(self, error: Exception, episode: int, step: int | None) -> None:
+        self.error, self.episode, self.step = error, episode, step
+        self.episodes, self.steps = -1, 0
+
+    def reset(self) -> None:
+        self.episodes += 1
+        self.steps = 0
+        _EXPERT.reset()
+        if self.step is None and self.episodes == self.episode:
+            raise self.error
+
+    def __call__(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        if self.episodes == self.episode and self.steps == self.step:
+            raise self.error
+        self.steps += 1
+        return expert(obs)
+
+
+runtime_error = Failing(RuntimeError("the network diverged"), episode=1, step=5)
+key_error = Failing(KeyError("agentview_image"), episode=1, step=0)
+reset_error = Failing(ValueError("no checkpoint loaded"), episode=1, step=None)

@@ -125,7 +125,19 @@ class _EpisodeBuffer:
 
     def begin(self, env: TeleopEnv) -> None:
         self.steps = 0
+        self._capture(env, 0)
         self._render(env, 0)
+
+    def restart(self, env: TeleopEnv, steps: int) -> None:
+        """The episode went back to step ``steps`` (rewind): the observation there is the next row's."""
+        self.steps = min(self.steps, steps)
+        self._capture(env, self.steps)
+
+    def _capture(self, env: TeleopEnv, row: int) -> None:
+        """Copy the observation before ``actions[row]``, before any device or policy is handed it."""
+        if row < len(self.actions):
+            for key, buffer in self.obs.items():
+                buffer[row] = env.obs[key]
 
     def record(self, env: TeleopEnv, action: np.ndarray, intervening: bool = False) -> None:
         i, data = self.steps, env.data
@@ -136,8 +148,6 @@ class _EpisodeBuffer:
         state[1 + self.nq :] = data.qvel
         mujoco.mj_getState(env.model, data, self.physics[i], STATE_FLAGS)
         self.actions[i] = action
-        for key, buffer in self.obs.items():
-            buffer[i] = env.obs[key]
 
     def observe(self, env: TeleopEnv) -> None:
         i = self.steps
@@ -146,6 +156,7 @@ class _EpisodeBuffer:
         self.rewards[i] = env.reward()
         self.success[i] = env.success()
         self.steps = i + 1
+        self._capture(env, i + 1)
         self._render(env, i + 1)
 
     def _render(self, env: TeleopEnv, row: int) -> None:
@@ -314,12 +325,12 @@ class HDF5Recorder:
         self._buffer.record(self._env, action, self.takeover is not None and self.takeover.intervening)
 
     def observe(self) -> None:
-        """The observation, reward and success after the step."""
+        """The observation, reward and success after the step (copied before a device or policy sees it)."""
         self._buffer.observe(self._env)
 
     def rewind(self, steps: int) -> None:
         """The episode went back to step ``steps``: drop every step recorded from there on."""
-        self._buffer.steps = min(self._buffer.steps, steps)
+        self._buffer.restart(self._env, steps)
         self._rewinds += 1
 
     def end(self, result: EpisodeResult) -> bool:

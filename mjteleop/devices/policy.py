@@ -37,6 +37,10 @@ def load_callable(spec: str) -> Policy:
         value: Any = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
         raise PolicyError(f"--policy {spec!r}: no module named {exc.name!r}") from None
+    except SyntaxError as exc:
+        raise PolicyError(f"--policy {spec!r}: {exc.filename}, line {exc.lineno}: SyntaxError: {exc.msg}") from None
+    except Exception as exc:  # the user's module ran and failed: say what, not where in our code
+        raise PolicyError(f"--policy {spec!r}: importing {module_name} failed: {_failure(exc)}") from None
     for part in attribute.split("."):
         if not hasattr(value, part):
             raise PolicyError(f"--policy {spec!r}: {module_name} has no attribute {attribute!r}")
@@ -46,18 +50,38 @@ def load_callable(spec: str) -> Policy:
     return value
 
 
+def _failure(exc: BaseException) -> str:
+    """An exception as ``Type: first line of its message``."""
+    text = str(exc).strip()
+    return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
+
+
 class PolicyDevice(Device):
-    """Drives with ``policy(observation)``: twist and gripper, clipped to [-1, 1], no events."""
+    """Drives with ``policy(observation)``: twist and gripper, clipped to [-1, 1], no events.
+
+    The policy gets its own copy of each observation, so one that edits it in place (normalising,
+    say) changes neither the simulation's observation nor what is recorded. Any exception it
+    raises stops the session as one :class:`PolicyError` naming the policy, episode and step.
+    """
 
     def __init__(self, policy: Policy, name: str) -> None:
         super().__init__()
         self.policy = policy
         self.name = name
         self._action = np.zeros(ACTION_SIZE)
+        self._episode = -1  # episodes started (reset) so far, minus one
+        self._step = 0  # reads in this episode
 
     def read(self, observation: Observation) -> Command:
+        where = f"policy {self.name} at step {self._step} of episode {max(self._episode, 0)}"
+        self._step += 1
+        own = {key: np.array(value) for key, value in observation.items()}
         try:
-            action = np.asarray(self.policy(observation), dtype=float).reshape(-1)
+            returned = self.policy(own)
+        except Exception as exc:  # the user's code: one line, the finished episodes stay recorded
+            raise PolicyError(f"{where} raised {_failure(exc)}") from None
+        try:
+            action = np.asarray(returned, dtype=float).reshape(-1)
         except (TypeError, ValueError) as exc:
             raise PolicyError(f"policy {self.name} did not return numbers ({exc})") from None
         if action.shape != (ACTION_SIZE,) or not np.isfinite(action).all():
@@ -70,9 +94,22 @@ class PolicyDevice(Device):
 
     def reset(self) -> None:
         super().reset()
+        self._episode += 1
+        self._step = 0
         reset = getattr(self.policy, "reset", None)
         if callable(reset):
-            reset()
+            try:
+                reset()
+            except Exception as exc:
+                raise PolicyError(f"policy {self.name}: reset() before episode {self._episode} raised {_failure(exc)}") from None
+
+    def snapshot(self) -> object:
+        """The gripper command and the step count (a rewind takes both back)."""
+        return super().snapshot(), self._step
+
+    def restore(self, state: object) -> None:
+        own, self._step = state  # type: ignore[misc]
+        super().restore(own)
 
     def bindings(self) -> list[tuple[str, str]]:
         return [("policy", f"{self.name} drives")]

@@ -243,6 +243,28 @@ class AtomicFile:
             return
         self._mirrored = True
 
+    def rewrite(self, edit: Edit, size: int, check: Callable[[Path], None] | None = None) -> None:
+        """Apply ``edit`` (about ``size`` new bytes) to a fresh copy, run ``check`` on it, and land it:
+        for a writer with one edit (export-images). Failed or interrupted, the file is as it was and
+        the copy is removed; nothing is written twice, since no next edit needs the previous version."""
+        self._join_copier()
+        free = shutil.disk_usage(self.path.parent).free
+        want = size + SPACE_MARGIN + (0 if self._mirrored else self.path.stat().st_size)
+        if free < want:
+            raise DiskFullError(f"{self.path}: disk full ({free / 2**20:.1f} MB free, {want / 2**20:.1f} MB needed)")
+        try:
+            self.mirror()
+            self.fs.reserve(self.scratch, size, self.path)  # a full disk stops here, before HDF5 writes
+            self._mirrored = False
+            self._write(self.scratch, edit, mode="a")
+            if check is not None:
+                check(self.scratch)
+            self.fs.replace(self.scratch, self.path)
+        except ReaderHoldsFile as exc:
+            raise DataError(f"{exc}; close it and export again") from exc
+        finally:
+            self._discard_scratch()
+
     def close(self, wait: float = 10.0) -> None:
         """Land edits a reader held back (retrying for ``wait`` s), remove the scratch copy, unlock."""
         if not self._lock.is_locked:

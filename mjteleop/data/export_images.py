@@ -1,18 +1,28 @@
 """Adds camera observations to an existing demonstration file by replaying its states offscreen.
 
-Every demo is checked first (model compiles, cameras exist, controller settings present), so a
-bad file is never touched. Demos are then rendered in worker processes: each sets the recorded
-physics state of every step, renders it, and steps the recorded action to reach the state after
-the last one (the final ``next_obs``). The main process alone writes, one demo at a time.
+Like an append, under the file's writer lock (a recording session on the same file and a second
+export are refused in one line) and atomically: every demo is checked first (model compiles,
+cameras exist, controller settings present), then rendered in worker processes (each sets the
+recorded physics state of every step, renders it, and steps the recorded action to reach the
+state after the last one, the final ``next_obs``) while the main process writes the images into a
+scratch copy of the file. The copy is checked and renamed over the file only when every demo has
+them: interrupted (Ctrl+C, SIGTERM, a killed process), failed (full disk, a render worker that
+died) or refused, the file is the one it was, byte for byte; readers keep the version they opened.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
+import os
+import signal
 import sys
+import threading
+import time
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +32,7 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
+from mjteleop.data.atomic import AtomicFile
 from mjteleop.data.images import CameraError, CameraRenderer, check_cameras, check_convention, image_key
 from mjteleop.data.layout import (
     DATA,
@@ -33,7 +44,7 @@ from mjteleop.data.layout import (
     read_demo,
     read_json_attr,
 )
-from mjteleop.data.recorder import camera_kwargs
+from mjteleop.data.recorder import EPISODE_OVERHEAD, _check_writable, camera_kwargs
 from mjteleop.data.replay import controller_settings, rebuild_env
 from mjteleop.sim.scene import Scene
 
@@ -96,19 +107,50 @@ def render_jobs(f: h5py.File, names: Sequence[str], cameras: tuple[str, ...], si
     return jobs
 
 
+def _worker_start(parent: int) -> None:
+    """In each render worker: Ctrl+C is the main process's (``parent``) to handle, and a worker
+    whose main process died (SIGKILL) exits instead of rendering for nobody."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="mjteleop-parent-watch", daemon=True).start()
+
+
 def rendered(jobs: Sequence[RenderJob], workers: int) -> Iterator[dict[str, np.ndarray]]:
-    """The frames of each job, in the jobs' order, rendered by ``workers`` (>= 1) fresh processes."""
+    """The frames of each job, in the jobs' order, rendered by ``workers`` (>= 1) fresh processes.
+
+    Stopped early (an error, Ctrl+C, closing the iterator), the workers are ended at once rather
+    than left to finish their demos; one that died is a :class:`DataError` naming its demo.
+    """
     if not jobs:
         return
     context = multiprocessing.get_context("spawn")  # fresh workers: no inherited OpenGL or HDF5 state
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context, initializer=_worker_start,
+                               initargs=(os.getpid(),))
+    finished = False
+    try:
         futures = [pool.submit(render_frames, job) for job in jobs]
-        try:
-            for future in futures:
-                yield future.result()
-        finally:
-            for future in futures:
-                future.cancel()
+        for job, future in zip(jobs, futures, strict=True):
+            try:
+                frames = future.result()
+            except BrokenProcessPool as exc:
+                raise DataError(f"{job.where}: a render worker process died while rendering it") from exc
+            yield frames
+        finished = True
+    finally:
+        if finished:
+            pool.shutdown(wait=True)
+        else:
+            processes = list((getattr(pool, "_processes", None) or {}).values())  # no public way before Python 3.14
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                process.terminate()
+            for process in processes:
+                process.join(timeout=10)
 
 
 def _prepare(path: Path, cameras: tuple[str, ...], size: int,
@@ -139,33 +181,88 @@ def _prepare(path: Path, cameras: tuple[str, ...], size: int,
     return jobs, names, env_args, convention
 
 
-def _write(path: Path, name: str, frames: dict[str, np.ndarray], env_args: dict[str, Any], convention: str) -> None:
-    """Replace the demo's image observations (and the file's camera settings) in one short open."""
-    with h5py.File(path, "a") as f:
+def _write_images(f: h5py.File, names: Sequence[str], frames: Iterator[dict[str, np.ndarray]], env_args: dict[str, Any],
+                  convention: str, bar: tqdm) -> None:
+    """Replace every demo's image observations and the file's camera settings (in the scratch copy)."""
+    for name, images_of in zip(names, frames, strict=True):
         group = f[DATA][name]
-        for camera, images in frames.items():
+        for camera, images in images_of.items():
             key = image_key(camera)
             for prefix, values in (("obs", images[:-1]), ("next_obs", images[1:])):
                 sub = group.require_group(prefix)
                 if key in sub:
                     del sub[key]
                 sub.create_dataset(key, data=values)
-        f[DATA].attrs["env_args"] = json.dumps(env_args)
-        f[DATA].attrs[IMAGE_CONVENTION_ATTR] = convention
+        bar.update()
+    f[DATA].attrs["env_args"] = json.dumps(env_args)
+    f[DATA].attrs[IMAGE_CONVENTION_ATTR] = convention
+
+
+def _check_written(scratch: Path, path: Path, names: Sequence[str], cameras: tuple[str, ...], size: int) -> None:
+    """The new version, before it replaces the file: every demo has every camera's images, and env_args names them."""
+    with h5py.File(scratch, "r", locking=False) as f:
+        demo_names(f)  # the whole structure, as any reader checks it
+        wanted = read_json_attr(f, "env_args").get("env_kwargs", {}).get("camera_names", [])
+        for name in names:
+            group = f[DATA][name]
+            steps = group["actions"].shape[0]
+            for camera in wanted:
+                for prefix in ("obs", "next_obs"):
+                    dataset = group.get(f"{prefix}/{image_key(camera)}")
+                    if not isinstance(dataset, h5py.Dataset) or dataset.shape[0] != steps or dataset.dtype != np.uint8:
+                        raise DataError(f"{path}: {DATA}/{name}/{prefix}/{image_key(camera)} came out incomplete")
+            for camera in cameras:
+                if group[f"obs/{image_key(camera)}"].shape != (steps, size, size, 3):
+                    raise DataError(f"{path}: {DATA}/{name} images of {camera} came out the wrong size")
+
+
+@contextlib.contextmanager
+def _terminate_interrupts() -> Iterator[None]:
+    """SIGTERM ends an export like Ctrl+C (the scratch copy removed, the lock released, the file as
+    it was); after the first, both are ignored until that cleanup is done."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise KeyboardInterrupt
+
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def export_images(path: str | Path, cameras: Sequence[str], size: int, workers: int = 1, progress: bool = True,
                   convention: str | None = None) -> int:
     """Add ``obs/<camera>_image`` and ``next_obs/<camera>_image`` to every demo; returns demos done.
 
-    ``convention`` is "upright" or robosuite's flipped "opengl"; None keeps the file's own.
+    ``convention`` is "upright" or robosuite's flipped "opengl"; None keeps the file's own. The
+    whole file changes at once or not at all.
     """
     path = Path(path)
+    cameras = tuple(cameras)
     if workers < 1:
         raise DataError(f"--workers must be at least 1, not {workers}")
-    jobs, names, env_args, convention = _prepare(path, tuple(cameras), size, convention)
-    with tqdm(total=len(jobs), desc="export-images", unit="demo", file=sys.stderr, disable=not progress) as bar:
-        for name, frames in zip(names, rendered(jobs, workers), strict=True):
-            _write(path, name, frames, env_args, convention)
-            bar.update()
+    with _terminate_interrupts():
+        if path.is_dir() or not path.exists():
+            open_file(path).close()  # its one line: no such file, a folder
+        writer = AtomicFile(path)
+        try:
+            _check_writable(path)
+            jobs, names, env_args, convention = _prepare(path, cameras, size, convention)
+            needed = sum(2 * len(job.actions) * size * size * 3 * len(cameras) for job in jobs) + EPISODE_OVERHEAD * len(jobs)
+            with tqdm(total=len(jobs), desc="export-images", unit="demo", file=sys.stderr, disable=not progress) as bar, \
+                    contextlib.closing(rendered(jobs, workers)) as frames:
+                try:
+                    writer.rewrite(lambda f: _write_images(f, names, frames, env_args, convention, bar), needed,
+                                   check=lambda scratch: _check_written(scratch, path, names, cameras, size))
+                except DataError as exc:  # a full disk, a render worker that died, a bad result: nothing landed
+                    raise type(exc)(f"{exc}; the file is unchanged") from exc
+        finally:
+            writer.close()
     return len(jobs)

@@ -391,7 +391,7 @@ def _info_command(args: argparse.Namespace) -> int:
 def _merge_command(args: argparse.Namespace) -> int:
     from mjteleop.data.merge import merge
 
-    demos = merge(args.files, args.out)
+    demos = merge(args.files, args.out, allow_duplicates=args.allow_duplicates)
     print(f"merged {demos} demos from {len(args.files)} files into {args.out}")
     return 0
 
@@ -447,6 +447,8 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_merge_command)
     p.add_argument("files", nargs="+", metavar="FILE.hdf5")
     p.add_argument("--out", required=True, metavar="OUT.hdf5", help="the merged file (must not exist yet)")
+    p.add_argument("--allow-duplicates", action="store_true",
+                   help="merge a demonstration that is given twice (one file twice, a link or copy of it) as two demos")
     p = commands.add_parser("export-images", help="add camera observations to a recorded file by replaying it offscreen")
     p.set_defaults(func=_export_images_command)
     p.add_argument("file", metavar="FILE.hdf5")

@@ -78,7 +78,7 @@ class FileSystem:
             except OSError as exc:
                 os.ftruncate(fd, end)
                 if exc.errno == errno.ENOSPC:
-                    raise DiskFullError(f"{name}: disk full ({size / 2**20:.1f} MB needed for the episode)") from exc
+                    raise DiskFullError(f"{name}: disk full ({size / 2**20:.1f} MB more needed)") from exc
                 if exc.errno not in (errno.EOPNOTSUPP, errno.EINVAL):  # filesystems without fallocate
                     raise DataError(f"{name}: cannot write ({exc.strerror})") from exc
         finally:
@@ -420,5 +420,5 @@ class AtomicFile:
                 os.close(fd)
         except OSError as exc:
             if exc.errno == errno.ENOSPC or "No space left" in str(exc):
-                raise DiskFullError(f"{self.path}: disk full while writing the episode") from exc
+                raise DiskFullError(f"{self.path}: disk full while writing it") from exc
             raise DataError(f"{self.path}: cannot write ({exc.strerror or exc})") from exc

@@ -25,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata
 import json
+import math
 import os
 import re
 import xml.etree.ElementTree as ET
@@ -273,10 +274,23 @@ def read_settings(f: h5py.File) -> dict[str, Any] | None:
     """
     attrs = f[DATA].attrs
     if SETTINGS_ATTR in attrs:
-        return read_json_attr(f, SETTINGS_ATTR)
-    if "env_info" in attrs:
-        return read_json_attr(f, "env_info").get(SETTINGS_ATTR)
-    return None
+        settings = read_json_attr(f, SETTINGS_ATTR)
+    elif "env_info" in attrs:
+        settings = read_json_attr(f, "env_info").get(SETTINGS_ATTR)
+    else:
+        return None
+    if settings is not None:
+        if not isinstance(settings, dict):
+            raise DataError(f"{f.filename}: {DATA} attribute {SETTINGS_ATTR} is not a JSON object")
+        control_freq(settings.get("control_freq"), f"{f.filename}: {DATA} attribute {SETTINGS_ATTR}")
+    return settings
+
+
+def control_freq(value: Any, where: str) -> float:
+    """A stored control rate as a float, if it is a finite number of steps per second above 0."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0:
+        return float(value)
+    raise DataError(f"{where} has control_freq {json.dumps(value)[:40]}, not a number of steps per second above 0")
 
 
 # -- writing ----------------------------------------------------------------------------------
@@ -295,6 +309,9 @@ class Header:
     def read(cls, f: h5py.File) -> Header:
         """The header stored in ``f`` (its settings empty in files of the earlier layout)."""
         data = f[DATA]
+        missing = [key for key in (*HEADER_ATTRS, "env_args") if key not in data.attrs]
+        if missing:
+            raise DataError(f"{f.filename}: {DATA} lacks the attribute(s) {', '.join(missing)}")
         settings = read_json_attr(f, SETTINGS_ATTR) if SETTINGS_ATTR in data.attrs else {}
         return cls(attr_text(data.attrs["env"]), read_json_attr(f, "env_info"), read_json_attr(f, "env_args"), settings,
                    attr_text(data.attrs["repository_version"]), image_convention(f))
@@ -312,8 +329,9 @@ class Header:
         data.attrs[IMAGE_CONVENTION_ATTR] = self.image_convention
         data.attrs["total"] = 0
 
-    def check(self, f: h5py.File) -> None:
-        """Raise unless demonstrations recorded under this header may be appended to ``f``."""
+    def check(self, f: h5py.File, other: str = "this session") -> None:
+        """Raise unless demonstrations recorded under this header (by ``other``, named in the
+        messages) may be appended to ``f``."""
         path = f.filename
         data = f[DATA]
         missing = [key for key in (*HEADER_ATTRS, "env_args") if key not in data.attrs]
@@ -326,7 +344,7 @@ class Header:
                             "whose model and observations differ")
         stored_convention = image_convention(f)
         if stored_convention != self.image_convention:
-            raise DataError(f"{path} stores {stored_convention} images, this session {self.image_convention} ones")
+            raise DataError(f"{path} stores {stored_convention} images, {other} {self.image_convention} ones")
         stored = {**read_json_attr(f, SETTINGS_ATTR), **read_json_attr(f, "env_info"),
                   **read_json_attr(f, "env_args").get("env_kwargs", {})}
         # as stored: tuples are lists

@@ -9,6 +9,7 @@ the output only when complete.
 
 from __future__ import annotations
 
+import hashlib
 import shutil
 import time
 from collections.abc import Sequence
@@ -16,6 +17,7 @@ from contextlib import ExitStack
 from pathlib import Path
 
 import h5py
+import numpy as np
 
 from mjteleop.data.atomic import AtomicFile, DiskFullError
 from mjteleop.data.check import file_problems
@@ -36,8 +38,13 @@ class MergeError(DataError):
     """Files that cannot be combined: damaged, another task or layout, or an unusable output path."""
 
 
-def merge(sources: Sequence[str | Path], out: str | Path) -> int:
-    """Write the demos of ``sources``, in order, into the new file ``out``; returns how many."""
+def merge(sources: Sequence[str | Path], out: str | Path, allow_duplicates: bool = False) -> int:
+    """Write the demos of ``sources``, in order, into the new file ``out``; returns how many.
+
+    The same demonstration twice (one file given twice, under another name, as a hard or symbolic
+    link or a copy, or one demo in two files) is refused unless ``allow_duplicates``: it would
+    weigh twice in training and sit in both the train and the valid split.
+    """
     out = Path(out)
     paths = [Path(p) for p in sources]
     if out.exists():
@@ -48,6 +55,8 @@ def merge(sources: Sequence[str | Path], out: str | Path) -> int:
         files = [stack.enter_context(open_file(p)) for p in paths]
         header, keys = _check_inputs(files)
         names = [demo_names(f) for f in files]
+        if not allow_duplicates:
+            _refuse_duplicates(paths, files, names)
         writer = AtomicFile(out)
         try:
             needed = sum(p.stat().st_size for p in paths)
@@ -71,7 +80,7 @@ def _check_inputs(files: list[h5py.File]) -> tuple[Header, list[str]]:
     keys = _obs_keys(first)
     for f in files:
         try:
-            header.check(f)
+            header.check(f, other=str(first.filename))
         except DataError as exc:
             raise MergeError(f"{exc}, unlike {first.filename}; nothing was merged") from exc
         other = _obs_keys(f)
@@ -80,6 +89,39 @@ def _check_inputs(files: list[h5py.File]) -> tuple[Header, list[str]]:
                              f"{', '.join(keys)}; nothing was merged")
         keys = keys or other
     return header, keys
+
+
+def _refuse_duplicates(paths: list[Path], files: list[h5py.File], names: list[list[str]]) -> None:
+    """Refuse one file given twice (by any name) and any demo whose recorded content another has."""
+    seen: dict[tuple[int, int], Path] = {}
+    for path in paths:
+        stat = path.stat()
+        key = (stat.st_dev, stat.st_ino)
+        if key in seen:
+            how = "is given twice" if path == seen[key] else f"is the same file as {seen[key]}"
+            raise MergeError(f"{path}: {how}, so its demos would be merged twice (--allow-duplicates merges them anyway); "
+                             "nothing was merged")
+        seen[key] = path
+    contents: dict[str, str] = {}
+    for f, demos in zip(files, names, strict=True):
+        for name in demos:
+            where = f"{f.filename}: {DATA}/{name}"
+            digest = _content_hash(f[DATA][name])
+            if digest in contents:
+                raise MergeError(f"{where} is the same demonstration as {contents[digest]} "
+                                 "(--allow-duplicates merges it twice); nothing was merged")
+            contents[digest] = where
+
+
+def _content_hash(group: h5py.Group) -> str:
+    """SHA-256 of what a demo recorded: its states, actions and physics state (attributes aside)."""
+    digest = hashlib.sha256()
+    for key in ("states", "actions", "physics_state"):
+        if key in group:
+            values = np.ascontiguousarray(group[key][()])
+            digest.update(f"{key}{values.dtype.str}{values.shape}".encode())
+            digest.update(values.tobytes())
+    return digest.hexdigest()
 
 
 def _obs_keys(f: h5py.File) -> list[str]:

@@ -247,27 +247,31 @@ def test_a_full_disk_is_one_line_and_the_file_is_unchanged(low_dim, small_disk, 
     assert _left_behind(path) == ["ballast"]
 
 
-def test_a_disk_filled_by_another_program_during_the_export_ends_whole_or_unchanged(low_dim, small_disk):
-    """The images' space is reserved before libhdf5 writes: a disk filled right after the scratch
-    copy appears leaves the export complete, or refused in one line with the file unchanged, never a crash."""
+def test_a_disk_filled_by_another_program_during_the_export_ends_whole_or_unchanged(low_dim, small_disk, tmp_path):
+    """Another program fills the disk once the export has checked the file and starts rendering
+    (its progress bar shows): the export completes (its space was reserved before libhdf5 writes)
+    or is refused in one line with the file unchanged, never a crash or a half-exported file."""
     path = small_disk / "demos.hdf5"
     shutil.copyfile(low_dim, path)
     before = fingerprint(path)
-    proc = _export(path)
-    scratch = small_disk / ".demos.hdf5.scratch"
-    deadline = time.monotonic() + 120
-    while not scratch.exists() and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-    _fill(small_disk, leave=0)
-    _, err = proc.communicate(timeout=300)
+    log = tmp_path / "stderr.txt"
+    with open(log, "w") as stderr:
+        proc = subprocess.Popen([sys.executable, "-m", "mjteleop", "export-images", str(path), *EXPORT],
+                                stdout=subprocess.DEVNULL, stderr=stderr, env={**os.environ, "MUJOCO_GL": "egl"})
+        deadline = time.monotonic() + 120
+        while "0/2" not in log.read_text() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        _fill(small_disk, leave=0)
+        proc.wait(timeout=300)
+    err = log.read_text()
     print(proc.returncode, err.splitlines()[-1:])
     assert proc.returncode in (0, 2) and "Traceback" not in err, err
     if proc.returncode == 0:
         (small_disk / "ballast").unlink()
-        assert _exported(path)
+        assert _exported(path) and _left_behind(path) == []
     else:
         assert "disk full" in err.splitlines()[-1] and fingerprint(path) == before
-    assert _left_behind(path) == ["ballast"] or proc.returncode == 0 and _left_behind(path) == []
+        assert _left_behind(path) == ["ballast"]
 
 
 def test_a_reader_holding_the_file_keeps_its_version_while_the_export_lands(copy):

@@ -173,8 +173,9 @@ def test_sigterm_and_sigint_at_random_moments_leave_the_file_as_it_was_and_nothi
         assert _left_behind(path) == [], outcomes
         if proc.returncode == 0:
             assert _exported(path)
-        else:
-            assert unchanged and proc.returncode == 130 and err.endswith("mjteleop: interrupted\n"), (outcomes, err)
+        else:  # interrupted; in the instant after the new version landed, the file is whole
+            assert proc.returncode == 130 and err.endswith("mjteleop: interrupted\n"), (outcomes, err)
+            assert unchanged or _exported(path), outcomes
             assert "Traceback" not in err and "KeyboardInterrupt" not in err
     print(outcomes)
     assert any(o[2] == "unchanged" for o in outcomes)

@@ -264,5 +264,8 @@ def export_images(path: str | Path, cameras: Sequence[str], size: int, workers: 
                 except DataError as exc:  # a full disk, a render worker that died, a bad result: nothing landed
                     raise type(exc)(f"{exc}; the file is unchanged") from exc
         finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):  # the cleanup itself is not cut short
+                if threading.current_thread() is threading.main_thread():
+                    signal.signal(sig, signal.SIG_IGN)
             writer.close()
     return len(jobs)

@@ -81,6 +81,8 @@ HEADER = {
                                    "data attribute env_args has control_freq 0, not a number"),
     "num_samples_fraction": (lambda f: f["data/demo_1"].attrs.__setitem__("num_samples", f["data/demo_1/actions"].shape[0] + 0.5),
                              "demo_1 attribute num_samples is "),
+    "num_samples_text": (lambda f: f["data/demo_2"].attrs.__setitem__("num_samples", "many"),
+                         "demo_2 attribute num_samples is 'many', not a number of steps"),
     "success_maybe": (lambda f: f["data/demo_1"].attrs.__setitem__("success", "maybe"),
                       'demo_1 attribute success is "maybe", not true or false'),
     "seed_abc": (lambda f: f["data/demo_2"].attrs.__setitem__("seed", "abc"), 'demo_2 attribute seed is "abc", not an integer'),
@@ -117,7 +119,8 @@ def test_header_and_value_problems_are_found_by_check_and_refused_everywhere(tmp
         captured = capsys.readouterr()
         assert captured.err.count("\n") == 1 and captured.err.startswith("mjteleop: error: "), (argv, captured.err)
         assert "episode 0" not in captured.out
-    assert main(["info", str(path)]) == 0  # the table still prints, with a one-line warning count
+    code = main(["info", str(path)])  # the table, with a one-line warning count; or, when no table can be read, one line
+    assert code == 0 or code == 2 and case == "num_samples_text"
     assert capsys.readouterr().err.count("\n") == 1
     assert fingerprint(path) == before and sorted(p.name for p in tmp_path.iterdir()) == ["bad.hdf5"]
 

@@ -159,8 +159,12 @@ def _check_demo_group(where: str, group: Any) -> None:
     steps = states.shape[0]
     if actions.shape != (steps, ACTION_DIM):
         raise DataError(f"{where}/actions has shape {actions.shape}, expected ({steps}, {ACTION_DIM})")
-    if "num_samples" in group.attrs and int(group.attrs["num_samples"]) != steps:
-        raise DataError(f"{where} has num_samples {int(group.attrs['num_samples'])} but {steps} states")
+    if "num_samples" in group.attrs:
+        samples = group.attrs["num_samples"]
+        if not isinstance(samples, (int, float, np.integer, np.floating)) or not np.isfinite(samples):
+            raise DataError(f"{where} attribute num_samples is {str(samples)[:40]!r}, not a number of steps")
+        if int(samples) != steps:
+            raise DataError(f"{where} has num_samples {int(samples)} but {steps} states")
     for key in ("physics_state", "rewards", "dones"):
         if key in group and (not isinstance(group[key], h5py.Dataset) or group[key].shape[:1] != (steps,)):
             raise DataError(f"{where}/{key} does not have {steps} rows")

@@ -70,6 +70,8 @@ def _mask_lists_demo_1_twice(f):
 HEADER = {
     "env_info_not_json": (lambda f: f["data"].attrs.__setitem__("env_info", "{robots: panda"), "data attribute env_info is not JSON"),
     "env_args_not_json": (lambda f: f["data"].attrs.__setitem__("env_args", "not json"), "data attribute env_args is not JSON"),
+    "env_info_a_list": (lambda f: f["data"].attrs.__setitem__("env_info", "[2]"), "data attribute env_info is not a JSON object"),
+    "env_args_a_list": (lambda f: f["data"].attrs.__setitem__("env_args", "[1]"), "data attribute env_args is not a JSON object"),
     "env_missing": (lambda f: f["data"].attrs.__delitem__("env"), "data lacks the attribute env (the task: Lift, Stack)"),
     "env_door": (lambda f: f["data"].attrs.__setitem__("env", "Door"), 'data attribute env is "Door", not one of Lift, Stack'),
     "env_number": (lambda f: f["data"].attrs.__setitem__("env", 3), "data attribute env is 3, not one of Lift, Stack"),

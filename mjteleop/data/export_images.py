@@ -161,7 +161,9 @@ def _prepare(path: Path, cameras: tuple[str, ...], size: int,
         if not names:
             raise DataError(f"{path}: no demonstrations to add images to")
         env_args = read_json_attr(f, "env_args")
-        kwargs = env_args.setdefault("env_kwargs", {})
+        kwargs = env_args.setdefault("env_kwargs", {}) if isinstance(env_args, dict) else None
+        if not isinstance(kwargs, dict):
+            raise DataError(f"{path}: {DATA} attribute env_args is not robomimic's (a JSON object with env_kwargs)")
         before = kwargs.get("camera_names", [])
         kept = [c for c in before if c not in cameras]
         if kept and kwargs.get("camera_heights") != size:

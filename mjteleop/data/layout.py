@@ -280,7 +280,8 @@ def read_settings(f: h5py.File) -> dict[str, Any] | None:
     if SETTINGS_ATTR in attrs:
         settings = read_json_attr(f, SETTINGS_ATTR)
     elif "env_info" in attrs:
-        settings = read_json_attr(f, "env_info").get(SETTINGS_ATTR)
+        info = read_json_attr(f, "env_info")
+        settings = info.get(SETTINGS_ATTR) if isinstance(info, dict) else None
     else:
         return None
     if settings is not None:

@@ -181,6 +181,23 @@ def test_sigterm_and_sigint_at_random_moments_leave_the_file_as_it_was_and_nothi
     assert any(o[2] == "unchanged" for o in outcomes)
 
 
+def test_ctrl_c_in_a_terminal_reaches_the_workers_too_and_stays_one_line(copy):
+    """A terminal sends SIGINT to the whole process group: with --workers 2 the workers leave it to
+    the main process (no traceback of theirs), which ends them and removes its scratch copy."""
+    before = fingerprint(copy)
+    proc = _export(copy, "--workers", "2")
+    deadline = time.monotonic() + 120
+    while len(_render_workers(proc.pid)) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)  # the workers import MuJoCo and start rendering
+    os.killpg(proc.pid, signal.SIGINT)
+    proc.wait(timeout=120)
+    assert _no_processes_left(proc.pid)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and err.endswith("mjteleop: interrupted\n") and "Traceback" not in err, err
+    assert fingerprint(copy) == before and _left_behind(copy) == []
+
+
 def _render_workers(group: int) -> list[int]:
     workers = []
     for pid in _living(group):

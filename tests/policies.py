@@ -83,3 +83,14 @@ class Failing:
 runtime_error = Failing(RuntimeError("the network diverged"), episode=1, step=5)
 key_error = Failing(KeyError("agentview_image"), episode=1, step=0)
 reset_error = Failing(ValueError("no checkpoint loaded"), episode=1, step=None)
+
+
+class _GradTensor:
+    """What a torch tensor that requires grad does when numpy asks for its values."""
+
+    def __array__(self, dtype=None, copy=None):  # noqa: ANN001, ANN204
+        raise RuntimeError("Can't call numpy() on Tensor that requires grad")
+
+
+def grad_tensor(obs: dict[str, np.ndarray]) -> _GradTensor:
+    return _GradTensor()

@@ -97,3 +97,11 @@ def test_a_policy_module_that_fails_to_import_is_one_line_and_leaves_the_file(tm
     assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("mjteleop: error: --policy 'mypolicy:act': ")
     assert needle in proc.stderr, proc.stderr
     assert fingerprint(path) == before and "episode 0" not in proc.stdout
+
+
+def test_a_policy_returning_what_numpy_cannot_read_is_one_line(tmp_path):
+    """Item 3: a torch tensor that requires grad raises RuntimeError inside numpy, not in the policy."""
+    proc = _run(*EVAL, "--policy", "policies:grad_tensor", "--episodes", "1", "--out", str(tmp_path / "x.hdf5"))
+    assert proc.returncode == 2 and proc.stderr == (
+        "mjteleop: error: policy policies:grad_tensor at step 0 of episode 0 did not return numbers "
+        "(RuntimeError: Can't call numpy() on Tensor that requires grad)\n"), proc.stderr

@@ -82,8 +82,8 @@ class PolicyDevice(Device):
             raise PolicyError(f"{where} raised {_failure(exc)}") from None
         try:
             action = np.asarray(returned, dtype=float).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise PolicyError(f"policy {self.name} did not return numbers ({exc})") from None
+        except Exception as exc:  # e.g. a torch tensor that requires grad raises RuntimeError here
+            raise PolicyError(f"{where} did not return numbers ({_failure(exc)})") from None
         if action.shape != (ACTION_SIZE,) or not np.isfinite(action).all():
             raise PolicyError(f"policy {self.name} returned {action.shape[0]} values {np.round(action, 3).tolist()[:8]}; "
                               f"expected {ACTION_SIZE} finite numbers (twist and gripper)")

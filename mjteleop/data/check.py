@@ -66,13 +66,26 @@ def file_problems(f: h5py.File, assets: str | Path | None = None) -> list[str]:
         problems, cameras = _header_problems(f)
     except H5PY_ERRORS as exc:
         problems, cameras = [f"{path}: {DATA} attributes are unreadable ({_first_line(exc)})"], None
-    header_sound = not problems
+    demos = _demo_problems(f, names, cameras, assets, rebuild=not problems)  # settings that fail the header rebuild nothing
     seen: dict[int, str] = {}
     for name in names:
         index = demo_index(name)
         if index in seen:
             problems.append(f"{path}: {DATA}/{name} has the same number as {DATA}/{seen[index]}")
         seen[index] = name
+    problems += demos
+    try:
+        problems += _index_problems(f, names)
+    except H5PY_ERRORS as exc:
+        problems.append(f"{path}: {DATA} attributes or {MASK} are unreadable ({_first_line(exc)})")
+    return problems
+
+
+def _demo_problems(f: h5py.File, names: list[str], cameras: list[str] | None, assets: str | Path | None,
+                   rebuild: bool) -> list[str]:
+    """Each demo's problems: what it holds, its attributes, its keys against the first demo's, its
+    task parameters against the task (its environment rebuilt once, when ``rebuild``)."""
+    path, problems = f.filename, []
     template: dict[str, Any] | None = None
     first_keys: tuple[str, set[str]] | None = None
     for name in names:
@@ -89,7 +102,7 @@ def file_problems(f: h5py.File, assets: str | Path | None = None) -> list[str]:
                 said = "; ".join(part for part in (f"lacks {', '.join(lacks)}" if lacks else "",
                                                    f"has {', '.join(has)}" if has else "") if part)
                 raise DataError(f"{where}/obs {said}, unlike {DATA}/{first_keys[0]}")
-            if header_sound and template is None and demo.task_params is not None:
+            if rebuild and template is None and demo.task_params is not None:
                 template = _task_template(f, demo, where)
             if template is not None:
                 _check_params(where, demo.task_params, template)
@@ -97,10 +110,6 @@ def file_problems(f: h5py.File, assets: str | Path | None = None) -> list[str]:
             problems.append(str(exc))
         except H5PY_ERRORS as exc:
             problems.append(f"{where} is unreadable ({_first_line(exc)})")
-    try:
-        problems += _index_problems(f, names)
-    except H5PY_ERRORS as exc:
-        problems.append(f"{path}: {DATA} attributes or {MASK} are unreadable ({_first_line(exc)})")
     return problems
 
 

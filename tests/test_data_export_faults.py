@@ -326,7 +326,7 @@ def test_a_read_only_file_or_mount_is_refused_in_one_line(copy, tmp_path):
 def test_export_during_a_recording_session_loses_nothing(copy):
     """The session holds the writer lock: export-images is refused in one line, and every episode the
     session appends lands; then export-images adds images to all of them."""
-    session = _start(*RECORD[:-1], "20", "--episodes", "6", "--seed", "7", "--out", str(copy))  # real time: 10 s or more
+    session = _start(*RECORD[:-1], "20", "--episodes", "10", "--seed", "7", "--out", str(copy))  # real time: 16 s or more
     lock = copy.parent / ".demos.hdf5.lock"
     deadline = time.monotonic() + 120
     while not lock.exists() and time.monotonic() < deadline:
@@ -337,16 +337,18 @@ def test_export_during_a_recording_session_loses_nothing(copy):
     assert session.returncode == 0, err
     assert running, "the session ended before the export was tried (make it longer)"
     assert done.returncode == 2 and done.stderr == f"mjteleop: error: {copy}: another process is writing this file\n"
-    assert "6 episodes written" in out
+    assert "10 episodes written" in out
     with h5py.File(copy, "r") as f:
-        assert len(f["data"]) == 8
+        assert len(f["data"]) == 12
     done = cli("export-images", str(copy), *EXPORT, timeout=600)
     assert done.returncode == 0, done.stderr
     assert _exported(copy) and _left_behind(copy) == []
 
 
 def test_a_session_started_during_an_export_is_refused_and_the_export_lands(copy):
-    export = _export(copy)
+    """The export holds the writer lock from before it reads the file until its version landed
+    (two 84 px cameras and the 32 px agentview check below: a longer export, still whole)."""
+    export = _start("export-images", str(copy), "--cameras", "robot0_eye_in_hand,agentview", "--image-size", "84")
     lock = copy.parent / ".demos.hdf5.lock"
     deadline = time.monotonic() + 120
     while not lock.exists() and time.monotonic() < deadline:
@@ -357,4 +359,8 @@ def test_a_session_started_during_an_export_is_refused_and_the_export_lands(copy
     assert export.returncode == 0, err
     assert running, "the export ended before the session was tried"
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and "another process is writing this file" in done.stderr
-    assert _exported(copy) and _left_behind(copy) == []
+    assert main(["info", str(copy), "--check"]) == 0 and _left_behind(copy) == []
+    with h5py.File(copy, "r") as f:
+        assert json.loads(f["data"].attrs["env_args"])["env_kwargs"]["camera_names"] == ["robot0_eye_in_hand", "agentview"]
+        for name in f["data"]:
+            assert f["data"][name]["next_obs/agentview_image"].shape[1:] == (84, 84, 3)

@@ -364,3 +364,30 @@ def test_a_session_started_during_an_export_is_refused_and_the_export_lands(copy
         assert json.loads(f["data"].attrs["env_args"])["env_kwargs"]["camera_names"] == ["robot0_eye_in_hand", "agentview"]
         for name in f["data"]:
             assert f["data"][name]["next_obs/agentview_image"].shape[1:] == (84, 84, 3)
+
+
+def test_on_windows_a_reader_holding_the_file_refuses_the_export_in_one_line(copy, monkeypatch, capsys):
+    """Windows refuses to replace a file another program has open (emulated at os.replace, with a
+    real reader process, as tests/test_data_windows.py does): one line, the file unchanged, no scratch copy."""
+    from test_data_windows import Holder
+
+    from mjteleop.data import atomic
+
+    real = os.replace
+
+    def replace(source, target):
+        if atomic.FileSystem().held(Path(target)):
+            raise PermissionError(13, "Access is denied", str(target))
+        real(source, target)
+
+    monkeypatch.setattr(os, "replace", replace)
+    monkeypatch.setattr(atomic, "native_file_system", atomic.WindowsFileSystem)
+    before = fingerprint(copy)
+    holder = Holder(copy, copy.parent / "stop")
+    try:
+        assert main(["export-images", str(copy), *EXPORT]) == 2
+    finally:
+        assert holder.release() == holder.opened == "data,mask"
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert err == f"mjteleop: error: {copy}: another program has it open; close it and export again; the file is unchanged"
+    assert fingerprint(copy) == before and _left_behind(copy) == ["stop"]

@@ -51,12 +51,14 @@ def merge(sources: Sequence[str | Path], out: str | Path, allow_duplicates: bool
         raise MergeError(f"{out}: already exists (merge writes a new file)")
     if any(p.resolve() == out.resolve() for p in paths if p.exists()):
         raise MergeError(f"{out}: is also an input")
+    if not allow_duplicates:
+        _refuse_same_files(paths)
     with ExitStack() as stack:
         files = [stack.enter_context(open_file(p)) for p in paths]
         header, keys = _check_inputs(files)
         names = [demo_names(f) for f in files]
         if not allow_duplicates:
-            _refuse_duplicates(paths, files, names)
+            _refuse_same_demos(files, names)
         writer = AtomicFile(out)
         try:
             needed = sum(p.stat().st_size for p in paths)
@@ -91,17 +93,24 @@ def _check_inputs(files: list[h5py.File]) -> tuple[Header, list[str]]:
     return header, keys
 
 
-def _refuse_duplicates(paths: list[Path], files: list[h5py.File], names: list[list[str]]) -> None:
-    """Refuse one file given twice (by any name) and any demo whose recorded content another has."""
+def _refuse_same_files(paths: list[Path]) -> None:
+    """Refuse one file given twice, by any name (the same path, a hard or a symbolic link)."""
     seen: dict[tuple[int, int], Path] = {}
     for path in paths:
-        stat = path.stat()
+        try:
+            stat = path.stat()
+        except OSError:
+            continue  # opening it says what is wrong
         key = (stat.st_dev, stat.st_ino)
         if key in seen:
             how = "is given twice" if path == seen[key] else f"is the same file as {seen[key]}"
             raise MergeError(f"{path}: {how}, so its demos would be merged twice (--allow-duplicates merges them anyway); "
                              "nothing was merged")
         seen[key] = path
+
+
+def _refuse_same_demos(files: list[h5py.File], names: list[list[str]]) -> None:
+    """Refuse any demo whose recorded content another one has (a copy of a file, a demo merged before)."""
     contents: dict[str, str] = {}
     for f, demos in zip(files, names, strict=True):
         for name in demos:

@@ -321,7 +321,7 @@ class HDF5Recorder:
         self._buffer.begin(env)
 
     def record(self, action: np.ndarray) -> None:
-        """The state and observation before ``action``, and the action."""
+        """The state before ``action`` and the action (its observation was copied as it was observed)."""
         self._buffer.record(self._env, action, self.takeover is not None and self.takeover.intervening)
 
     def observe(self) -> None:

@@ -11,6 +11,7 @@ import math
 import sys
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mjteleop.errors import MjteleopError
@@ -82,6 +83,8 @@ def _task_command(args: argparse.Namespace) -> int:
     if args.review and mode != "native":
         raise UsageError("--review holds each finished episode in the viewer: use it with --render native")
     scene, robot, notes = _robot(args)
+    if args.look != "builtin":
+        scene = _look_scene(args, scene)
     for note in notes:
         print(f"mjteleop: {note}")
     if args.device == "mouse":
@@ -232,6 +235,26 @@ def _robot(args: argparse.Namespace) -> tuple[Scene | None, Robot, list[str]]:
     return task_scene(args.task, options)
 
 
+def _look_scene(args: argparse.Namespace, scene: Scene | None) -> Scene | None:
+    """The bundled scene in ``--look``; None (the builtin look) with one line when robosuite's assets are missing."""
+    from mjteleop.sim.bundled import bundled_scene
+    from mjteleop.sim.looks import LookError
+    from mjteleop.tasks import TASKS
+
+    if scene is not None or args.device == "mouse":
+        raise UsageError(f"--look {args.look} dresses the bundled panda where robosuite has it; drop --robot, --robot-xml, "
+                         "--robot-pos, --robot-yaw, --home-qpos and --device mouse")
+    try:
+        return bundled_scene(TASKS[args.task].scene, args.look, _assets(args))
+    except LookError as exc:
+        warnings.warn(f"{exc}: using the builtin look", stacklevel=1)
+        return None
+
+
+def _assets(args: argparse.Namespace) -> Path | None:
+    return Path(args.assets) if args.assets is not None else None
+
+
 def _floats(count: int | None = None):  # noqa: ANN202 - an argparse type
     """argparse type: comma-separated numbers (``count`` of them when given)."""
 
@@ -305,6 +328,14 @@ def _add_task_parser(commands: argparse._SubParsersAction, task: str) -> None:
     p.add_argument("--image-size", type=_positive_int, default=84, metavar="PX", help="camera image height and width (default 84)")
     p.add_argument("--image-convention", choices=IMAGE_CONVENTIONS, default=IMAGE_CONVENTIONS[0],
                    help="store images upright (default) or vertically flipped as robosuite's renderer does (opengl)")
+    _add_look_arguments(p, "builtin", "builtin (default): MuJoCo's own textures; robosuite: robosuite's meshes and textures")
+
+
+def _add_look_arguments(p: argparse.ArgumentParser, default: str | None, what: str) -> None:
+    # the names of mjteleop.sim.looks.LOOKS (not imported here: MuJoCo loads after the GL choice)
+    p.add_argument("--look", default=default, choices=("builtin", "robosuite"), help=what)
+    p.add_argument("--assets", default=None, metavar="DIR",
+                   help="robosuite's models/assets folder, for --look robosuite (default: an installed robosuite's)")
 
 
 def _devices_command(args: argparse.Namespace) -> int:
@@ -404,7 +435,7 @@ def _export_images_command(args: argparse.Namespace) -> int:
     from mjteleop.data.images import parse_cameras
 
     done = export_images(args.file, parse_cameras(args.cameras), args.image_size, workers=args.workers,
-                         convention=args.image_convention)
+                         convention=args.image_convention, look=args.look, assets=_assets(args))
     print(f"added {args.cameras} images ({args.image_size} px) to {done} demos in {args.file}")
     return 0
 
@@ -418,7 +449,7 @@ def _export_lerobot_command(args: argparse.Namespace) -> int:
 
     cameras = None if args.cameras is None else parse_cameras(args.cameras)
     episodes, frames = export_lerobot(args.file, args.out_dir, repo_id=args.repo_id, cameras=cameras, size=args.image_size,
-                                      video=args.video, workers=args.workers)
+                                      video=args.video, workers=args.workers, look=args.look, assets=_assets(args))
     print(f"wrote {episodes} episodes ({frames} frames) of {args.file} as a LeRobotDataset to {args.out_dir}")
     return 0
 
@@ -455,6 +486,7 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--image-convention", choices=IMAGE_CONVENTIONS, default=None,
                    help="upright or robosuite's flipped opengl (default: the file's own)")
     p.add_argument("--workers", type=_positive_int, default=1, metavar="N", help="worker processes (default 1)")
+    _add_look_arguments(p, None, "render in this look (default: the file's own)")
     p = commands.add_parser("export-lerobot", help="write a recorded file as a LeRobotDataset v3.0 (needs the lerobot extra)")
     p.set_defaults(func=_export_lerobot_command)
     p.add_argument("file", metavar="FILE.hdf5")
@@ -467,6 +499,7 @@ def _add_data_parsers(commands: argparse._SubParsersAction) -> None:
     p.add_argument("--video", action=argparse.BooleanOptionalAction, default=True,
                    help="store camera streams as mp4 video (default) or as PNG images")
     p.add_argument("--workers", type=_positive_int, default=1, metavar="N", help="rendering worker processes (default 1)")
+    _add_look_arguments(p, None, "render the camera streams in this look (default: the file's own)")
 
 
 def _show_warning(message: Warning | str, category: type[Warning], *_: object) -> None:

@@ -46,8 +46,9 @@
   </default>
 
   <asset>
-    <material name="panda_white" rgba="0.95 0.95 0.95 1" specular="0.5" shininess="0.5"/>
-    <material name="panda_grey" rgba="0.25 0.25 0.27 1" specular="0.3" shininess="0.3"/>
+    <!-- the colours of robosuite's Panda meshes (Franka's white links and dark joints) -->
+    <material name="panda_white" rgba="1 1 1 1" specular="0.5" shininess="0.45"/>
+    <material name="panda_grey" rgba="0.25098 0.25098 0.25098 1" specular="0.5" shininess="0.45"/>
   </asset>
 
   <worldbody>
@@ -122,7 +123,7 @@
                     <!-- Flange, as robosuite's right_hand: 0.1065 past link7 (Franka: 0.107), turned -45
                          degrees about z with robosuite's quaternion. The gripper is attached here. -->
                     <body name="right_hand" pos="0 0 0.1065" quat="0.924 0 0 -0.383">
-                      <camera name="eye_in_hand" pos="0.06 0 0.0355" xyaxes="0 -1 0 -1 0 0" fovy="75"/>
+                      <camera name="eye_in_hand" pos="0.05 0 0" quat="0 0.707108 0.707108 0" fovy="75"/>
                       <attach model="panda_gripper" body="right_gripper" prefix="gripper0_right_"/>
                     </body>
                   </body>

@@ -30,9 +30,10 @@
   </default>
 
   <asset>
-    <material name="gripper_white" rgba="0.95 0.95 0.95 1" specular="0.5" shininess="0.5"/>
-    <material name="gripper_grey" rgba="0.25 0.25 0.27 1" specular="0.3" shininess="0.3"/>
-    <material name="gripper_pad" rgba="0.1 0.1 0.1 1" specular="0.1"/>
+    <!-- robosuite's panda_gripper colours: a white hand, grey fingers -->
+    <material name="gripper_white" rgba="1 1 1 1"/>
+    <material name="gripper_grey" rgba="0.499 0.499 0.499 1"/>
+    <material name="gripper_pad" rgba="0.4 0.4 0.4 1"/>
   </asset>
 
   <worldbody>

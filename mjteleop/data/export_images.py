@@ -26,15 +26,20 @@ from mjteleop.data.images import CameraError, CameraRenderer, check_cameras, che
 from mjteleop.data.layout import (
     DATA,
     IMAGE_CONVENTION_ATTR,
+    SETTINGS_ATTR,
     DataError,
+    attr_text,
     demo_names,
     image_convention,
     open_file,
     read_demo,
     read_json_attr,
+    read_settings,
 )
 from mjteleop.data.recorder import camera_kwargs
 from mjteleop.data.replay import controller_settings, rebuild_env
+from mjteleop.errors import MjteleopError
+from mjteleop.sim.looks import LookTwin, check_look, look_of
 from mjteleop.sim.scene import Scene
 
 
@@ -52,6 +57,7 @@ class RenderJob:
     cameras: tuple[str, ...]
     size: int
     convention: str
+    twin: tuple[str, str, Path | None] | None = None  # (scene, look, assets): render in another look (LookTwin)
 
 
 def render_frames(job: RenderJob) -> dict[str, np.ndarray]:
@@ -59,27 +65,32 @@ def render_frames(job: RenderJob) -> dict[str, np.ndarray]:
     env = rebuild_env(job.settings, Scene.from_xml(job.model_file), job.where)
     env.reset_to(job.task_params)
     model, data = env.model, env.data
-    renderer = CameraRenderer(model, job.cameras, job.size, job.size, convention=job.convention)
+    twin = LookTwin(model, *job.twin) if job.twin is not None else None
+    shown = (lambda d: twin.pose(d)) if twin is not None else (lambda d: d)
+    renderer = CameraRenderer(model if twin is None else twin.model, job.cameras, job.size, job.size,
+                              convention=job.convention)
     steps = len(job.actions)
     frames = {camera: np.zeros((steps + 1, job.size, job.size, 3), np.uint8) for camera in job.cameras}
     try:
         for i in range(steps):
             mujoco.mj_setState(model, data, job.physics_state[i], job.state_flags)
             mujoco.mj_forward(model, data)
-            renderer.render(data, [frames[camera][i] for camera in job.cameras])
+            renderer.render(shown(data), [frames[camera][i] for camera in job.cameras])
             env.step(job.actions[i])
         mujoco.mj_forward(model, data)  # as the recorder does before it renders
-        renderer.render(data, [frames[camera][steps] for camera in job.cameras])
+        renderer.render(shown(data), [frames[camera][steps] for camera in job.cameras])
     finally:
         renderer.close()
     return frames
 
 
 def render_jobs(f: h5py.File, names: Sequence[str], cameras: tuple[str, ...], size: int,
-                convention: str) -> list[RenderJob]:
-    """Check that every demo of ``names`` can be re-rendered and prepare one job per demo."""
+                convention: str, look: str | None = None, assets: Path | None = None) -> list[RenderJob]:
+    """Check that every demo of ``names`` can be re-rendered (in ``look``, None: the file's) and prepare one job per demo."""
     path = f.filename
     jobs = []
+    if look is not None:
+        check_look(look)
     for name in names:
         demo = read_demo(f, name)
         where = f"{path}: {DATA}/{name}"
@@ -90,9 +101,16 @@ def render_jobs(f: h5py.File, names: Sequence[str], cameras: tuple[str, ...], si
             check_cameras(demo.scene.model, cameras, size, size)
         except CameraError as exc:
             raise DataError(f"{where}: {exc}") from exc
-        rebuild_env(settings, demo.scene, where)  # fails here, not halfway through the export
+        env = rebuild_env(settings, demo.scene, where)  # fails here, not halfway through the export
+        twin = None
+        if look is not None and look != look_of(demo.scene.model):
+            twin = (env.task.scene, look, assets)
+            try:
+                check_cameras(LookTwin(demo.scene.model, *twin).model, cameras, size, size)
+            except MjteleopError as exc:
+                raise DataError(f"{where}: {exc}") from exc
         jobs.append(RenderJob(where, demo.model_file, settings, demo.task_params or {}, demo.physics_state,
-                              demo.state_flags, demo.actions, cameras, size, convention))
+                              demo.state_flags, demo.actions, cameras, size, convention, twin))
     return jobs
 
 
@@ -111,8 +129,8 @@ def rendered(jobs: Sequence[RenderJob], workers: int) -> Iterator[dict[str, np.n
                 future.cancel()
 
 
-def _prepare(path: Path, cameras: tuple[str, ...], size: int,
-             convention: str | None) -> tuple[list[RenderJob], list[str], dict[str, Any], str]:
+def _prepare(path: Path, cameras: tuple[str, ...], size: int, convention: str | None, look: str | None,
+             assets: Path | None) -> tuple[list[RenderJob], list[str], dict[str, Any], str]:
     """Check the whole file and prepare one job per demo; returns (jobs, names, new env_args, image convention)."""
     with open_file(path) as f:
         names = demo_names(f)
@@ -134,12 +152,17 @@ def _prepare(path: Path, cameras: tuple[str, ...], size: int,
                 f"{path} already has {stored} images of {', '.join(kept)}; "
                 f"export with --image-convention {stored} or include those cameras"
             )
+        settings = read_settings(f) or {}
+        if look is not None and kept and look != settings.get("look"):
+            raise DataError(f"{path} has {settings.get('look', 'older')}-look images of {', '.join(kept)}; "
+                            f"export --look {look} with those cameras too")
         kwargs.update(camera_kwargs([*kept, *cameras], size))
-        jobs = render_jobs(f, names, cameras, size, convention)
+        jobs = render_jobs(f, names, cameras, size, convention, look, assets)
     return jobs, names, env_args, convention
 
 
-def _write(path: Path, name: str, frames: dict[str, np.ndarray], env_args: dict[str, Any], convention: str) -> None:
+def _write(path: Path, name: str, frames: dict[str, np.ndarray], env_args: dict[str, Any], convention: str,
+           look: str | None) -> None:
     """Replace the demo's image observations (and the file's camera settings) in one short open."""
     with h5py.File(path, "a") as f:
         group = f[DATA][name]
@@ -152,20 +175,24 @@ def _write(path: Path, name: str, frames: dict[str, np.ndarray], env_args: dict[
                 sub.create_dataset(key, data=values)
         f[DATA].attrs["env_args"] = json.dumps(env_args)
         f[DATA].attrs[IMAGE_CONVENTION_ATTR] = convention
+        if look is not None and SETTINGS_ATTR in f[DATA].attrs:  # say which look made the images
+            settings = json.loads(attr_text(f[DATA].attrs[SETTINGS_ATTR]))
+            f[DATA].attrs[SETTINGS_ATTR] = json.dumps({**settings, "look": look})
 
 
 def export_images(path: str | Path, cameras: Sequence[str], size: int, workers: int = 1, progress: bool = True,
-                  convention: str | None = None) -> int:
+                  convention: str | None = None, look: str | None = None, assets: Path | None = None) -> int:
     """Add ``obs/<camera>_image`` and ``next_obs/<camera>_image`` to every demo; returns demos done.
 
-    ``convention`` is "upright" or robosuite's flipped "opengl"; None keeps the file's own.
+    ``convention`` is "upright" or robosuite's flipped "opengl"; None keeps the file's own. ``look``
+    (:mod:`mjteleop.sim.looks`) renders the states in that look; None in the file's own (its model_file).
     """
     path = Path(path)
     if workers < 1:
         raise DataError(f"--workers must be at least 1, not {workers}")
-    jobs, names, env_args, convention = _prepare(path, tuple(cameras), size, convention)
+    jobs, names, env_args, convention = _prepare(path, tuple(cameras), size, convention, look, assets)
     with tqdm(total=len(jobs), desc="export-images", unit="demo", file=sys.stderr, disable=not progress) as bar:
         for name, frames in zip(names, rendered(jobs, workers), strict=True):
-            _write(path, name, frames, env_args, convention)
+            _write(path, name, frames, env_args, convention, look)
             bar.update()
     return len(jobs)

@@ -137,7 +137,8 @@ def _recorded_cameras(path: Path) -> tuple[tuple[str, ...], int | None]:
         return tuple(k[: -len(IMAGE_SUFFIX)] for k in keys), (int(obs[keys[0]].shape[1]) if keys else None)
 
 
-def _episodes(path: Path, cameras: tuple[str, ...], size: int, workers: int) -> tuple[dict[str, Any], int, Iterator[_Episode]]:
+def _episodes(path: Path, cameras: tuple[str, ...], size: int, workers: int, look: str | None = None,
+              assets: Path | None = None) -> tuple[dict[str, Any], int, Iterator[_Episode]]:
     """Check the whole file first; returns (dataset description, episode count, the episodes in order, read lazily)."""
     with open_file(path) as f:
         names = demo_names(f)
@@ -158,8 +159,9 @@ def _episodes(path: Path, cameras: tuple[str, ...], size: int, workers: int) -> 
         for name in names[1:]:
             if _state_layout(f[DATA][name], f"{path}: {DATA}/{name}") != layout:
                 raise DataError(f"{path}: {DATA}/{name} has other observation keys than {names[0]}")
-        to_render = [name for name in names if not _has_images(f[DATA][name], cameras, size)]
-        jobs = render_jobs(f, to_render, cameras, size, UPRIGHT)
+        # a --look re-renders every demo; otherwise the file's own images are used where it has them
+        to_render = [name for name in names if look is not None or not _has_images(f[DATA][name], cameras, size)]
+        jobs = render_jobs(f, to_render, cameras, size, UPRIGHT, look, assets)
         flipped = image_convention(f) == OPENGL
 
     def ordered() -> Iterator[_Episode]:
@@ -202,8 +204,12 @@ def export_lerobot(
     video: bool = True,
     workers: int = 1,
     progress: bool = True,
+    look: str | None = None,
+    assets: Path | None = None,
 ) -> tuple[int, int]:
-    """Write every demo of ``path`` as an episode of a new LeRobotDataset in ``out_dir``; returns (episodes, frames)."""
+    """Write every demo of ``path`` as an episode of a new LeRobotDataset in ``out_dir``; returns (episodes, frames).
+
+    ``look`` (:mod:`mjteleop.sim.looks`) renders every camera stream anew in that look; None keeps the file's."""
     path, out_dir = Path(path), Path(out_dir)
     if out_dir.exists():
         raise DataError(f"{out_dir} already exists; LeRobot writes a dataset into a new folder")
@@ -212,7 +218,7 @@ def export_lerobot(
     recorded, recorded_size = _recorded_cameras(path)
     cameras = tuple(recorded if cameras is None else cameras)
     size = size or recorded_size or DEFAULT_IMAGE_SIZE
-    description, count, episodes = _episodes(path, cameras, size, workers)
+    description, count, episodes = _episodes(path, cameras, size, workers, look, assets)
     LeRobotDataset = _lerobot_dataset()
     dataset = LeRobotDataset.create(
         repo_id or f"mjteleop/{path.stem}",

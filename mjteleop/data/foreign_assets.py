@@ -8,29 +8,17 @@ by the tail of its path under an assets folder: the one given (``--assets DIR``)
 
 from __future__ import annotations
 
-import importlib.util
 import xml.etree.ElementTree as ET
 from pathlib import Path, PurePosixPath
 
 from mjteleop.errors import MjteleopError
+from mjteleop.robosuite.assets import installed_robosuite_assets
 
 ASSET_TAGS = ("mesh", "texture", "hfield", "skin")
 
 
 class MissingAssetError(MjteleopError):
     """A model_file names an asset file that exists neither at its path nor under the assets folder."""
-
-
-def installed_robosuite_assets() -> Path | None:
-    """``robosuite/models/assets`` of an installed robosuite, or None (robosuite is never imported)."""
-    try:
-        spec = importlib.util.find_spec("robosuite")
-    except (ImportError, ValueError):
-        return None
-    if spec is None or spec.origin is None:
-        return None
-    folder = Path(spec.origin).parent / "models" / "assets"
-    return folder if folder.is_dir() else None
 
 
 def relocate_assets(xml: str, assets: Path | None, where: str) -> str:

@@ -49,11 +49,21 @@ def info_table(path: str | Path) -> str:
             successes += f" of {len(recorded)} with a success flag"
         created = f"{attr_text(data.attrs.get('date', '?'))} {attr_text(data.attrs.get('time', ''))}".strip()
         version = attr_text(data.attrs.get("repository_version", "?"))
+        look = _look(f)
         summary = (
             f"{path}: {len(rows)} demos ({successes}), {total} steps, task {task}, "
-            f"created {created} by version {version}"
+            f"created {created} by version {version}{look}"
         )
     widths = [max([len(column), *(len(row[i]) for row in rows)]) for i, column in enumerate(COLUMNS)]
     lines = [summary, "  ".join(c.ljust(w) for c, w in zip(COLUMNS, widths, strict=True)).rstrip()]
     lines += ["  ".join(v.ljust(w) for v, w in zip(row, widths, strict=True)).rstrip() for row in rows]
     return "\n".join(lines)
+
+
+def _look(f) -> str:
+    """", images in the builtin look" (mjteleop.sim.looks) when the file's settings say which look made them."""
+    try:
+        look = read_json_attr(f, "mjteleop").get("look")
+    except (DataError, AttributeError):
+        return ""
+    return f", images in the {look} look" if look else ""

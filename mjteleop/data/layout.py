@@ -331,6 +331,8 @@ class Header:
                   **read_json_attr(f, "env_args").get("env_kwargs", {})}
         # as stored: tuples are lists
         wanted = json.loads(json.dumps({**self.settings, **self.env_info, **self.env_args["env_kwargs"]}))
+        if "look" not in stored and not wanted.get("camera_names"):  # recorded before looks: fine without images
+            stored["look"] = wanted.get("look")
         differing = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
         if differing:
             raise DataError(f"{path} was recorded with other settings ({', '.join(differing)} differ)")

@@ -39,6 +39,7 @@ from mjteleop.env import TeleopEnv
 from mjteleop.command import MAX_STEP_ROTATION, MAX_STEP_TRANSLATION
 from mjteleop.robosuite import env_info as robosuite_env
 from mjteleop.session import EpisodeResult
+from mjteleop.sim.looks import look_of
 from mjteleop.tasks import TASKS
 
 if TYPE_CHECKING:
@@ -87,6 +88,7 @@ def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 8
         "controller": controller,
         "ik_settings": asdict(env.ik.solver.settings),
         "leash": asdict(env.ik.target.leash),
+        "look": look_of(env.model),  # which look made the images (mjteleop.sim.looks)
     }
     env_args = robosuite_env.env_args(env.task.name, control_freq, env.task.horizon, camera_kwargs(cameras, image_size))
     return Header(env.task.name, robosuite_env.env_info(env.task.name), env_args, settings, package_version(),

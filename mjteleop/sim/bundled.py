@@ -11,17 +11,23 @@ gripper's elements are ``robot0_gripper0_right_*``; robosuite's are top-level ``
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import mujoco
 
 from mjteleop.robosuite.names import ARM_PREFIX, GRIPPER_PREFIX, add_robosuite_names
 from mjteleop.sim.assets import model_path
+from mjteleop.sim.looks import BUILTIN, dress
 from mjteleop.sim.scene import Scene, SceneError
 
 NESTED_GRIPPER_PREFIX = ARM_PREFIX + GRIPPER_PREFIX  # the gripper's names inside the scene files
 BUNDLED_FINGER = GRIPPER_PREFIX + "gripper_finger_joint1"  # one of the bundled gripper's two finger servos
 HOME = "home"
-def bundled_spec(name: str) -> mujoco.MjSpec:
-    """A bundled task scene (``"lift"``, ``"stack"``) with robosuite's names and the home key ``home``."""
+
+
+def bundled_spec(name: str, look: str = BUILTIN, assets: Path | None = None) -> mujoco.MjSpec:
+    """A bundled task scene (``"lift"``, ``"stack"``) with robosuite's names and the home key ``home``, in ``look``
+    (:mod:`mjteleop.sim.looks`; ``assets``: robosuite's models/assets folder for the robosuite look)."""
     # renamed in the XML text, so every reference to a renamed element (actuator targets, equalities,
     # sensors, materials) follows; MjSpec's own renames leave references behind
     xml = _load(name).to_xml().replace(f'"{NESTED_GRIPPER_PREFIX}', f'"{GRIPPER_PREFIX}')
@@ -31,12 +37,13 @@ def bundled_spec(name: str) -> mujoco.MjSpec:
     if key is None:
         raise SceneError(f"{model_path(name)}: the arm brings no {HOME!r} keyframe")
     key.name = HOME
+    dress(spec, look, assets)
     return spec
 
 
-def bundled_scene(name: str) -> Scene:
+def bundled_scene(name: str, look: str = BUILTIN, assets: Path | None = None) -> Scene:
     """:func:`bundled_spec`, compiled: ready to simulate and record."""
-    return Scene.from_spec(bundled_spec(name))
+    return Scene.from_spec(bundled_spec(name, look, assets))
 
 
 def panda_spec() -> mujoco.MjSpec:

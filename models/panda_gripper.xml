@@ -33,13 +33,14 @@
     <!-- robosuite's panda_gripper colours: a white hand, grey fingers -->
     <material name="gripper_white" rgba="1 1 1 1"/>
     <material name="gripper_grey" rgba="0.499 0.499 0.499 1"/>
-    <material name="gripper_pad" rgba="0.4 0.4 0.4 1"/>
   </asset>
 
   <worldbody>
     <body name="right_gripper" quat="0.707107 0 0 -0.707107" childclass="gripper">
       <inertial pos="0 0 0.03" mass="0.73" diaginertia="0.0027 0.0027 0.0006"/>
-      <geom class="visual" name="hand_visual" type="box" size="0.1 0.022 0.026" pos="0 0 0.032" material="gripper_white"/>
+      <!-- visual shapes follow the outline of robosuite's hand and finger meshes -->
+      <geom class="visual" name="hand_visual" type="box" size="0.1 0.02 0.0285" pos="0 0 0.0285" material="gripper_white"/>
+      <geom class="visual" name="hand_visual2" type="box" size="0.097 0.012 0.0045" pos="0 0 0.0615" material="gripper_white"/>
       <geom class="visual" name="hand_visual1" type="cylinder" size="0.035 0.006" pos="0 0 0.006"/>
       <geom class="collision" name="hand_collision" type="box" size="0.1 0.022 0.026" pos="0 0 0.032"/>
       <geom class="collision" name="hand_collision1" type="cylinder" size="0.035 0.006" pos="0 0 0.006"/>
@@ -52,16 +53,16 @@
       <body name="leftfinger" pos="0 0 0.052" quat="0.707107 0 0 0.707107">
         <inertial pos="0 0.01 0.03" mass="0.015" diaginertia="2.4e-06 2.4e-06 5e-07"/>
         <joint name="finger_joint1" range="0 0.04"/>
-        <geom class="visual" name="finger1_visual" type="box" size="0.009 0.007 0.0275" pos="0 0.011 0.0275"/>
-        <geom class="visual" name="finger1_pad_visual" type="box" size="0.009 0.002 0.01" pos="0 0.002 0.045" material="gripper_pad"/>
+        <geom class="visual" name="finger1_visual" type="box" size="0.0105 0.01175 0.01175" pos="0 0.01425 0.01225"/>
+        <geom class="visual" name="finger1_pad_visual" type="box" size="0.009 0.0075 0.01515" pos="0 0.0075 0.03915"/>
         <geom class="collision" name="finger1_collision" type="box" size="0.009 0.007 0.0275" pos="0 0.011 0.0275"/>
         <geom class="pad" name="finger1_pad_collision" size="0.009 0.002 0.01" pos="0 0.002 0.045"/>
       </body>
       <body name="rightfinger" pos="0 0 0.052" quat="0.707107 0 0 0.707107">
         <inertial pos="0 -0.01 0.03" mass="0.015" diaginertia="2.4e-06 2.4e-06 5e-07"/>
         <joint name="finger_joint2" range="-0.04 0"/>
-        <geom class="visual" name="finger2_visual" type="box" size="0.009 0.007 0.0275" pos="0 -0.011 0.0275"/>
-        <geom class="visual" name="finger2_pad_visual" type="box" size="0.009 0.002 0.01" pos="0 -0.002 0.045" material="gripper_pad"/>
+        <geom class="visual" name="finger2_visual" type="box" size="0.0105 0.01175 0.01175" pos="0 -0.01425 0.01225"/>
+        <geom class="visual" name="finger2_pad_visual" type="box" size="0.009 0.0075 0.01515" pos="0 -0.0075 0.03915"/>
         <geom class="collision" name="finger2_collision" type="box" size="0.009 0.007 0.0275" pos="0 -0.011 0.0275"/>
         <geom class="pad" name="finger2_pad_collision" size="0.009 0.002 0.01" pos="0 -0.002 0.045"/>
       </body>

@@ -34,10 +34,10 @@
        same gradient sky, walls, table and light; each image texture of robosuite's is replaced by a
        flat colour (or a tiling) of its mean colour, so the scene needs no image file. -->
   <asset>
-    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.9 0.9 1" rgb2="0.2 0.3 0.4" width="256" height="256"/>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.9 0.9 1" rgb2="0.2 0.3 0.4" width="64" height="64"/>
     <!-- robosuite's light-gray-floor-tile.png is sRGB: its mean colour as MuJoCo shows it -->
     <texture name="floor_tex" type="2d" builtin="checker" rgb1="0.63 0.565 0.5" rgb2="0.61 0.545 0.48"
-             mark="edge" markrgb="0.5 0.45 0.4" width="256" height="256"/>
+             mark="edge" markrgb="0.5 0.45 0.4" width="64" height="64"/>
     <material name="floor_mat" texture="floor_tex" texrepeat="2 2" texuniform="true" specular="0" shininess="0" reflectance="0.01"/>
     <!-- flat textures rather than rgba: MuJoCo lights a textured material (specular too) as robosuite's -->
     <texture name="walls_tex" type="2d" builtin="flat" rgb1="0.873 0.857 0.831" width="16" height="16"/>
@@ -95,7 +95,11 @@
     <camera name="frontview" pos="1.6 0 1.45" quat="0.56 0.43 0.43 0.56"/>
     <camera name="birdview" pos="-0.2 0 3.0" quat="0.7071 0 0 0.7071"/>
     <camera name="agentview" pos="0.5 0 1.35" quat="0.653 0.271 0.271 0.653"/>
-    <camera name="sideview" pos="-0.05651774593317116 1.2761224129427358 1.4879572214102434"
-            quat="0.009905065491771751 0.006877963156909582 0.5912228352893879 0.806418094001364"/>
+    <!-- robosuite's sideview at (-0.05651774593317116, 1.2761224129427358, 1.4879572214102434): in a frame, so
+         the 6 significant digits of MuJoCo's XML writer keep it to 1e-8 in every recorded model_file -->
+    <frame pos="-0.05 1.27 1.48">
+      <camera name="sideview" pos="-0.00651774593317116 0.0061224129427358 0.0079572214102434"
+              quat="0.009905065491771751 0.006877963156909582 0.5912228352893879 0.806418094001364"/>
+    </frame>
   </worldbody>
 </mujoco>

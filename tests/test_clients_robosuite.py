@@ -94,9 +94,9 @@ def _not_black(pixels: np.ndarray) -> bool:
 
 
 def _red_pixels(pixels: np.ndarray) -> int:
-    """Pixels of the red cube (Lift's cube, Stack's cube A)."""
+    """Pixels of the red cube (Lift's cube, Stack's cube A: robosuite's red wood, about 0.72, 0.24, 0.28)."""
     r, g, b = (pixels[..., i].astype(int) for i in range(3))
-    return int(np.sum((r > 120) & (g < 60) & (b < 60)))
+    return int(np.sum((r > 100) & (r > 2 * g) & (r > 2 * b)))
 
 
 def _playback(site: Path, folder: Path, env: dict[str, str], *extra: str, episodes: int, screen: Screen | None = None,

@@ -19,6 +19,8 @@ import pytest
 from data_files import record
 from side_env import ROBOSUITE
 
+from mjteleop.cli import main
+from mjteleop.data.info import info_table
 from mjteleop.data.layout import read_demo
 from mjteleop.data.replay import controller_settings, rebuild_env
 from mjteleop.sim.bundled import bundled_scene
@@ -162,3 +164,26 @@ def test_both_looks_simulate_bit_for_bit_the_same(assets, task):
         states.append(env.snapshot().physics)
     print(f"{task}: |builtin - robosuite look| after {len(actions)} random steps: {np.max(np.abs(states[0] - states[1]))}")
     assert np.array_equal(states[0], states[1])
+
+
+@pytest.mark.parametrize(("source", "target"), [("builtin", "robosuite"), ("robosuite", "builtin")])
+def test_export_images_in_the_other_look_equals_recording_in_it(recorded, assets, tmp_path, source, target):
+    """Same seed, same physics: re-rendering one look's file in the other look gives the other file's images."""
+    copy = tmp_path / "demo.hdf5"
+    copy.write_bytes(recorded["lift", source].read_bytes())
+    assert main(["export-images", str(copy), "--cameras", ",".join(CAMERAS), "--image-size", str(SIZE),
+                 "--look", target, "--assets", str(assets)]) == 0
+    with h5py.File(copy) as mine, h5py.File(recorded["lift", target]) as theirs:
+        assert json.loads(mine["data"].attrs["mjteleop"])["look"] == target
+        worst = max(int(np.max(np.abs(mine[f"data/demo_1/obs/{c}_image"][()].astype(int)
+                                      - theirs[f"data/demo_1/obs/{c}_image"][()].astype(int)))) for c in CAMERAS)
+    print(f"lift, {source} file exported --look {target}: max pixel difference to the {target} recording {worst}")
+    assert worst <= 1
+    assert f"images in the {target} look" in info_table(copy).splitlines()[0]
+
+
+def test_look_robosuite_without_assets_says_so_in_one_line(tmp_path, capsys):
+    assert main(["lift", "--device", "scripted", "--render", "none", "--max-fr", "0", "--episodes", "1",
+                 "--look", "robosuite", "--assets", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not robosuite's models/assets folder" in err and "builtin look" in err, err

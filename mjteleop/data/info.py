@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import h5py
+
 from mjteleop.data.layout import (
     DATA,
     DataError,
@@ -11,6 +13,7 @@ from mjteleop.data.layout import (
     demo_names,
     open_file,
     read_json_attr,
+    read_settings,
 )
 
 COLUMNS = ("demo", "steps", "success", "duration", "task", "device", "seed", "mujoco", "mjteleop")
@@ -60,10 +63,10 @@ def info_table(path: str | Path) -> str:
     return "\n".join(lines)
 
 
-def _look(f) -> str:
+def _look(f: h5py.File) -> str:
     """", images in the builtin look" (mjteleop.sim.looks) when the file's settings say which look made them."""
     try:
-        look = read_json_attr(f, "mjteleop").get("look")
-    except (DataError, AttributeError):
+        settings = read_settings(f) or {}
+    except DataError:
         return ""
-    return f", images in the {look} look" if look else ""
+    return f", images in the {settings['look']} look" if settings.get("look") else ""

@@ -164,16 +164,24 @@ class _Dresser:
             name = MESH_PREFIX + texture.get("name")
             self.spec.add_texture(name=name, type=_TEXTURE_TYPES[texture.get("type", "2d")],
                                   file=str((base / texture.get("file")).resolve()))
+            self._retexture(material, name)
             _reset_material(material)
             _copy_material(material, element)
-            material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
         for ours, relative in CUBE_TEXTURES.items():
             material = self.spec.material(ours)
             if material is None:
                 continue
             name = MESH_PREFIX + ours
             self.spec.add_texture(name=name, type=mujoco.mjtTexture.mjTEXTURE_CUBE, file=str(self.folder / relative))
-            material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
+            self._retexture(material, name)
+
+    def _retexture(self, material: mujoco.MjsMaterial, texture: str) -> None:
+        """Point ``material`` at ``texture``; the builtin texture it had goes."""
+        role = mujoco.mjtTextureRole.mjTEXROLE_RGB
+        old = self.spec.texture(material.textures[role]) if material.textures[role] else None
+        material.textures[role] = texture
+        if old is not None:
+            self.spec.delete(old)
 
 
 _TEXTURE_TYPES = {"2d": mujoco.mjtTexture.mjTEXTURE_2D, "cube": mujoco.mjtTexture.mjTEXTURE_CUBE,
@@ -232,9 +240,9 @@ class LookTwin:
                 np.allclose(twin.body_pos, model.body_pos) and np.allclose(twin.body_quat, model.body_quat)):
             raise LookError(f"--look {look}: this file's scene is not the bundled {name} scene (another robot or "
                             "placement); it renders in its own look only")
-        for i in range(model.ngeom):
+        for i in range(model.ngeom):  # the sizes of same-named primitives (the cubes); a mesh's size is its own
             other = mujoco.mj_name2id(twin, mujoco.mjtObj.mjOBJ_GEOM, model.geom(i).name) if model.geom(i).name else -1
-            if other >= 0:
+            if other >= 0 and model.geom_type[i] == twin.geom_type[other] != mujoco.mjtGeom.mjGEOM_MESH:
                 twin.geom_size[other] = model.geom_size[i]
         self.model, self.data = twin, mujoco.MjData(twin)
 

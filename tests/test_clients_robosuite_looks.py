@@ -187,3 +187,16 @@ def test_look_robosuite_without_assets_says_so_in_one_line(tmp_path, capsys):
                  "--look", "robosuite", "--assets", str(tmp_path)]) == 0
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not robosuite's models/assets folder" in err and "builtin look" in err, err
+
+
+def test_export_lerobot_look_renders_every_episode_in_that_look(recorded, assets):
+    """export-lerobot --look: the camera streams it hands LeRobot's writer (LeRobot itself is not needed for this)."""
+    from mjteleop.data.export_lerobot import _episodes
+
+    _, count, episodes = _episodes(recorded["lift", "builtin"], CAMERAS, SIZE, 1, "robosuite", assets)
+    (episode,) = list(episodes)
+    with h5py.File(recorded["lift", "robosuite"]) as theirs:
+        worst = max(int(np.max(np.abs(episode.images[c].astype(int) - theirs[f"data/demo_1/obs/{c}_image"][()].astype(int))))
+                    for c in CAMERAS)
+    print(f"export-lerobot --look robosuite of the builtin Lift file: max pixel difference to the robosuite recording {worst}")
+    assert count == 1 and worst <= 1

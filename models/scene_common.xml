@@ -1,7 +1,7 @@
 <!--
   What Lift and Stack share: physics options, floor, lights, the table, the robot's pedestal and
   the mount where the Panda is attached with the prefix "robot0_" (each scene declares
-  the <model> asset itself: MuJoCo resolves a <model> file inside an include wrongly), and robosuite's four cameras.
+  the <model> asset itself: MuJoCo resolves a <model> file inside an include wrongly), and robosuite's cameras.
   The arm brings its gripper and its home keyframe (robot0_home); mjteleop.sim.bundled renames
   the gripper's nested names robot0_gripper0_right_* to robosuite's gripper0_right_*.
 -->

@@ -102,14 +102,7 @@ class _Dresser:
             if mesh.get("file") is not None:
                 self.spec.add_mesh(name=MESH_PREFIX + prefix + mesh.get("name"), file=str((base / mesh.get("file")).resolve()))
         for material in root.iter("material"):
-            self._material(MESH_PREFIX + prefix + material.get("name"), material)
-
-    def _material(self, name: str, element: ET.Element, texture: str | None = None) -> mujoco.MjsMaterial:
-        material = self.spec.add_material(name=name)
-        _copy_material(material, element)
-        if texture is not None:
-            material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = texture
-        return material
+            _copy_material(self.spec.add_material(name=MESH_PREFIX + prefix + material.get("name")), material)
 
     def _dress_bodies(self, relative: str, prefix: str) -> None:
         """Each body of the file that the scene has (``prefix`` + name): our visual geoms out, the file's in."""
@@ -127,15 +120,15 @@ class _Dresser:
             for k, geom in enumerate(visuals):
                 self._visual_geom(ours, geom, prefix, offset, name=prefix + (geom.get("name") or f"{body.get('name')}_rsvis{k}"))
 
-    def _visual_geom(self, body: mujoco.MjsBody, geom: ET.Element, prefix: str, offset: np.ndarray, name: str,
-                     rgba: str | None = None) -> None:
+    def _visual_geom(self, body: mujoco.MjsBody, geom: ET.Element, prefix: str, offset: np.ndarray, name: str) -> None:
+        """robosuite's visual mesh geom on ``body``: group 1, no contacts, no mass."""
         added = body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=MESH_PREFIX + prefix + geom.get("mesh"),
                               contype=0, conaffinity=0, group=1, density=0.0)
         added.pos = offset + _floats(geom.get("pos"), (0.0, 0.0, 0.0))
         added.quat = _floats(geom.get("quat"), (1.0, 0.0, 0.0, 0.0))
         if geom.get("material") is not None:
             added.material = MESH_PREFIX + prefix + geom.get("material")
-        added.rgba = _floats(geom.get("rgba") or rgba, (0.5, 0.5, 0.5, 1.0))
+        added.rgba = _floats(geom.get("rgba"), (0.5, 0.5, 0.5, 1.0))
 
     def _dress_mount(self) -> None:
         """robosuite's pedestal mesh in place of our cylinders and boxes."""

@@ -2,7 +2,7 @@
 
 They run in the ROBOSUITE side environment (robosuite 1.5.2 on mujoco 3.9.0, robomimic 0.3.0, CPU torch):
 robosuite's playback script in its on-screen viewer under Xvfb (states and --use-actions), robosuite's offscreen
-renderer on our model_file (tests/side_scripts/robosuite_render.py), robosuite's observations and success check
+renderer on our model_file (tests/side_scripts/robosuite_offscreen.py), robosuite's observations and success check
 from our states (tests/side_scripts/robosuite_check.py), robomimic's playback_dataset.py, dataset_states_to_obs.py and train.py (BC with rollouts in robosuite's Lift/Stack).
 """
 
@@ -62,9 +62,9 @@ def _not_black(pixels: np.ndarray) -> bool:
 
 
 def _red_pixels(pixels: np.ndarray) -> int:
-    """Pixels of the red cube (Lift's cube, Stack's cube A)."""
+    """Pixels of the red cube (Lift's cube, Stack's cube A: robosuite's red wood, about 0.72, 0.24, 0.28)."""
     r, g, b = (pixels[..., i].astype(int) for i in range(3))
-    return int(np.sum((r > 120) & (g < 60) & (b < 60)))
+    return int(np.sum((r > 100) & (r > 2 * g) & (r > 2 * b)))
 
 
 def _playback(site: Path, folder: Path, env: dict[str, str], *extra: str, episodes: int, timeout: float = 600) -> str:
@@ -101,7 +101,7 @@ def test_robosuite_renders_our_scene_offscreen(recorded, task):
     red cube in every camera. Offscreen, so nothing waits for a window to draw: the check holds on a loaded machine."""
     folder = recorded[task]
     cameras = ["agentview", "frontview", "robot0_eye_in_hand"]
-    proc = _side([str(SCRIPTS / "robosuite_render.py"), str(folder / "demo.hdf5"), *cameras], folder)
+    proc = _side([str(SCRIPTS / "robosuite_offscreen.py"), str(folder / "demo.hdf5"), *cameras], folder)
     report = json.loads(proc.stdout.strip().splitlines()[-1])
     print(f"{task}: robosuite's offscreen renders of our states (contrast, colours, red cube pixels): {report}")
     assert len(report) == DEMOS * 3 * len(cameras)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import h5py
+
 from mjteleop.data.layout import (
     DATA,
     DataError,
@@ -52,11 +54,21 @@ def info_table(path: str | Path) -> str:
         created = f"{attr_text(data.attrs.get('date', '?'))} {attr_text(data.attrs.get('time', ''))}".strip()
         version = attr_text(data.attrs.get("repository_version", "?"))
         made_by = recorded_controller(read_settings(f)) if DATA in f else None
+        look = _look(f)
         summary = (
             f"{path}: {len(rows)} demos ({successes}), {total} steps, task {task}, "
-            f"created {created} by version {version}, actions by controller {made_by or 'not recorded'}"
+            f"created {created} by version {version}, actions by controller {made_by or 'not recorded'}{look}"
         )
     widths = [max([len(column), *(len(row[i]) for row in rows)]) for i, column in enumerate(COLUMNS)]
     lines = [summary, "  ".join(c.ljust(w) for c, w in zip(COLUMNS, widths, strict=True)).rstrip()]
     lines += ["  ".join(v.ljust(w) for v, w in zip(row, widths, strict=True)).rstrip() for row in rows]
     return "\n".join(lines)
+
+
+def _look(f: h5py.File) -> str:
+    """", images in the builtin look" (mjteleop.sim.looks) when the file's settings say which look made them."""
+    try:
+        settings = read_settings(f) or {}
+    except DataError:
+        return ""
+    return f", images in the {settings['look']} look" if settings.get("look") else ""

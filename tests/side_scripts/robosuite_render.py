@@ -1,58 +1,46 @@
-"""robosuite 1.5.2's offscreen renderer on files recorded by mjteleop (side environment); prints one JSON object.
+"""robosuite 1.5.2's own images of given states (side environment): robosuite.make(TASK, robots="Panda") with
+its camera observations (RGB and per-geom segmentation), the given flattened states set one by one.
 
-For each demo: robosuite's env from the file's env_info with camera observations on, reset_from_xml_string(model_file)
-as robosuite's playback does, then the first, middle and last recorded states set; robosuite's own camera
-observations (its offscreen renderer) are saved as .npy beside the file and summarised: contrast, number of
-colours and the red cube's pixels per camera.
+Lift's cube is drawn at a random size by robosuite; it is set to the given half size first, so both scenes hold
+the same cube. Images are written upright (robosuite returns them flipped, its "opengl" convention).
 
-Usage: python robosuite_render.py FILE.hdf5 CAMERA [CAMERA ...]
+Usage: python robosuite_render.py TASK IN.npz OUT.npz   (IN: states (N, S), cameras, size, cube_half_size;
+OUT: <camera>_rgb (N, H, W, 3) uint8, <camera>_mask_<body> (N, H, W) bool for each cube body)
 """
 
-import json
 import sys
-from pathlib import Path
 
-import h5py
 import numpy as np
 import robosuite
 
-SIZE = 128
+CUBES = {"Lift": ("cube",), "Stack": ("cubeA", "cubeB")}
 
 
-def summary(image: np.ndarray) -> dict:
-    pixels = image.astype(np.int16)
-    r, g, b = pixels[..., 0], pixels[..., 1], pixels[..., 2]
-    return {
-        "std": float(pixels.std()),
-        "colours": int(np.unique(pixels.reshape(-1, 3), axis=0).shape[0]),
-        "red": int(np.sum((r > 120) & (g < 60) & (b < 60))),
-    }
-
-
-def main(path: str, cameras: list[str]) -> None:
-    out = Path(path).parent
-    report: dict[str, dict] = {}
-    with h5py.File(path, "r") as f:
-        env_info = json.loads(f["data"].attrs["env_info"])
-        env = robosuite.make(**env_info, has_renderer=False, has_offscreen_renderer=True, use_camera_obs=True,
-                             camera_names=cameras, camera_heights=SIZE, camera_widths=SIZE, ignore_done=True)
-        for name in sorted(f["data"], key=lambda n: int(n[5:])):
-            group = f[f"data/{name}"]
-            env.reset()
-            env.reset_from_xml_string(env.edit_model_xml(group.attrs["model_file"]))
-            env.sim.reset()
-            states = group["states"][()]
-            for index in (0, len(states) // 2, len(states) - 1):
-                env.sim.set_state_from_flattened(states[index])
-                env.sim.forward()
-                obs = env._get_observations(force_update=True)
-                for camera in cameras:
-                    image = obs[f"{camera}_image"]
-                    np.save(out / f"robosuite_{name}_{index}_{camera}.npy", image)
-                    report[f"{name}/{index}/{camera}"] = summary(image)
-        env.close()
-    print(json.dumps(report))
+def main(task: str, source: str, target: str) -> None:
+    given = np.load(source)
+    cameras, size = [str(c) for c in given["cameras"]], int(given["size"])
+    env = robosuite.make(task, robots="Panda", has_renderer=False, has_offscreen_renderer=True, use_camera_obs=True,
+                         camera_names=cameras, camera_heights=size, camera_widths=size,
+                         camera_segmentations="element", ignore_done=True)
+    env.reset()
+    model = env.sim.model._model
+    if task == "Lift":
+        for geom in ("cube_g0", "cube_g0_vis"):
+            model.geom_size[model.geom(geom).id] = given["cube_half_size"]
+    cube_geoms = {body: model.geom(f"{body}_g0_vis").id for body in CUBES[task]}
+    out: dict[str, list[np.ndarray]] = {}
+    for state in given["states"]:
+        env.sim.set_state_from_flattened(state)
+        env.sim.forward()
+        obs = env._get_observations(force_update=True)
+        for camera in cameras:
+            out.setdefault(f"{camera}_rgb", []).append(obs[f"{camera}_image"][::-1])
+            segmentation = obs[f"{camera}_segmentation_element"][::-1, :, 0]
+            for body, geom in cube_geoms.items():
+                out.setdefault(f"{camera}_mask_{body}", []).append(segmentation == geom)
+    env.close()
+    np.savez_compressed(target, **{key: np.stack(values) for key, values in out.items()})
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2:])
+    main(*sys.argv[1:4])

@@ -108,7 +108,9 @@ def test_robosuite_renders_our_scene_offscreen(recorded, task):
     for key, shot in report.items():
         assert shot["std"] > 20, (key, shot)  # a blank or loading frame has no contrast
         if not key.endswith("robot0_eye_in_hand"):  # the wrist camera may look at the table alone, close up
-            assert shot["colours"] > 50 and shot["red"] >= 10, (key, shot)  # the 5 cm cube is 15-150 px here
+            assert shot["colours"] > 50, (key, shot)
+        if key.endswith("agentview"):  # the cube fills 50-150 px there (a few in the far frontview)
+            assert shot["red"] >= 20, (key, shot)
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -25,7 +25,7 @@ def summary(image: np.ndarray) -> dict:
     return {
         "std": float(pixels.std()),
         "colours": int(np.unique(pixels.reshape(-1, 3), axis=0).shape[0]),
-        "red": int(np.sum((r > 120) & (g < 60) & (b < 60))),
+        "red": int(np.sum((r > 100) & (r > 2 * g) & (r > 2 * b))),  # the red cube (robosuite's red wood)
     }
 
 

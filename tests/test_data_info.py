@@ -46,3 +46,21 @@ def test_info_on_a_robosuite_style_file_shows_what_is_missing(tmp_path, capsys):
     lines = capsys.readouterr().out.strip().splitlines()
     assert lines[0].startswith(f"{path}: 1 demos (success not recorded), 4 steps, task Lift")
     assert lines[2].split() == ["demo_1", "4", "-", "-", "Lift", "-", "-", "-", "-"]
+
+
+def test_info_names_no_look_without_images_and_ends_quietly_when_its_reader_goes(tmp_path, capsys):
+    import subprocess
+    import sys
+
+    path = tmp_path / "demos.hdf5"
+    assert record(path, episodes=2) == 0
+    capsys.readouterr()
+    assert main(["info", str(path)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first.startswith(f"{path}: 2 demos") and first.endswith("actions by controller ik"), first  # no images: no look
+    # `mjteleop info FILE | head -0`: the reader has gone before info writes (its writes fail with EPIPE)
+    proc = subprocess.Popen([sys.executable, "-m", "mjteleop", "info", str(path)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()
+    err = proc.stderr.read()
+    assert proc.wait(timeout=120) == 0 and "Traceback" not in err and err == "", err

@@ -66,9 +66,12 @@ def info_table(path: str | Path) -> str:
 
 
 def _look(f: h5py.File) -> str:
-    """", images in the builtin look" (mjteleop.sim.looks) when the file's settings say which look made them."""
+    """", images in the builtin look" (mjteleop.sim.looks) when the file has images and its settings say which look made them."""
     try:
         settings = read_settings(f) or {}
+        env_args = read_json_attr(f, "env_args") if DATA in f else {}
     except DataError:
         return ""
-    return f", images in the {settings['look']} look" if settings.get("look") else ""
+    kwargs = env_args.get("env_kwargs") if isinstance(env_args, dict) else None
+    cameras = kwargs.get("camera_names") if isinstance(kwargs, dict) else None
+    return f", images in the {settings['look']} look" if settings.get("look") and cameras else ""

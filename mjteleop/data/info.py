@@ -53,8 +53,7 @@ def info_table(path: str | Path) -> str:
             successes += f" of {len(recorded)} with a success flag"
         created = f"{attr_text(data.attrs.get('date', '?'))} {attr_text(data.attrs.get('time', ''))}".strip()
         version = attr_text(data.attrs.get("repository_version", "?"))
-        made_by = recorded_controller(read_settings(f)) if DATA in f else None
-        look = _look(f)
+        made_by, look = _controller(f), _look(f)
         summary = (
             f"{path}: {len(rows)} demos ({successes}), {total} steps, task {task}, "
             f"created {created} by version {version}, actions by controller {made_by or 'not recorded'}{look}"
@@ -63,6 +62,15 @@ def info_table(path: str | Path) -> str:
     lines = [summary, "  ".join(c.ljust(w) for c, w in zip(COLUMNS, widths, strict=True)).rstrip()]
     lines += ["  ".join(v.ljust(w) for v, w in zip(row, widths, strict=True)).rstrip() for row in rows]
     return "\n".join(lines)
+
+
+def _controller(f: h5py.File) -> str | None:
+    """Which controller made the file's actions ("ik", "osc"); None when not recorded or the header is unreadable
+    (plain info still prints the table; --check names the problem)."""
+    try:
+        return recorded_controller(read_settings(f)) if DATA in f else None
+    except DataError:
+        return None
 
 
 def _look(f: h5py.File) -> str:

@@ -138,6 +138,21 @@ def _worker_start(parent: int) -> None:
     threading.Thread(target=watch, name="mjteleop-parent-watch", daemon=True).start()
 
 
+@contextlib.contextmanager
+def _ctrl_c_blocked() -> Iterator[None]:
+    """SIGINT blocked in this thread meanwhile: processes started inside inherit the mask from their first
+    instruction (a handler set later would miss a Ctrl+C that reaches the whole process group during their
+    start-up); one arriving here is delivered once it is unblocked."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 def rendered(jobs: Sequence[RenderJob], workers: int) -> Iterator[dict[str, np.ndarray]]:
     """The frames of each job, in the jobs' order, rendered by ``workers`` (>= 1) fresh processes.
 
@@ -151,7 +166,8 @@ def rendered(jobs: Sequence[RenderJob], workers: int) -> Iterator[dict[str, np.n
                                initargs=(os.getpid(),))
     finished = False
     try:
-        futures = [pool.submit(render_frames, job) for job in jobs]
+        with _ctrl_c_blocked():  # workers start with it blocked: a Ctrl+C while one still imports is the main process's
+            futures = [pool.submit(render_frames, job) for job in jobs]
         for job, future in zip(jobs, futures, strict=True):
             try:
                 frames = future.result()

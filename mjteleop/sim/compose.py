@@ -203,6 +203,7 @@ def _compose(scene_file: str | Path, robot: mujoco.MjSpec, ee_site: str | None, 
     _place_mount(mount, pos, yaw)
     if robot.body(MOUNT.removeprefix(PREFIX)) is not None:
         mount.name = RENAMED_MOUNT  # the robot brings its own robot0_base
+    _yield_cameras(scene, robot)
     mount.add_frame().attach_body(root, PREFIX, "")
     for key in list(scene.keys):  # the robot's own keys, namespaced; the scene gets one home
         scene.delete(key)
@@ -350,6 +351,15 @@ def _remove_bundled_panda(scene: mujoco.MjSpec) -> None:
         scene.delete(main)
     for key in list(scene.keys):  # their qpos includes the Panda's joints
         scene.delete(key)
+
+
+def _yield_cameras(scene: mujoco.MjSpec, robot: mujoco.MjSpec) -> None:
+    """The scene's robot cameras (``robot0_robotview``) give way to the robot's own of the same name: robosuite's
+    arms carry theirs in their robot files."""
+    own = {PREFIX + camera.name for camera in robot.cameras if camera.name}
+    for camera in list(scene.cameras):
+        if camera.name in own:
+            scene.delete(camera)
 
 
 def _root_body(model: mujoco.MjModel, body: int) -> int:

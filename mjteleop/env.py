@@ -14,7 +14,7 @@ from mjteleop.ik.pose_target import Leash, Workspace
 from mjteleop.ik.solver import IKSettings
 from mjteleop.osc import PANDA_INIT_QPOS, OSCController
 from mjteleop.osc.dynamics import with_robosuite_dynamics
-from mjteleop.sim.actuation import JointDriver, TorqueDriver
+from mjteleop.sim.actuation import JointDriver, PDGains, TorqueDriver
 from mjteleop.sim.arm import actuator_joints
 from mjteleop.sim.bundled import bundled_scene
 from mjteleop.sim.robot import PANDA, Robot
@@ -72,6 +72,7 @@ class TeleopEnv:
         control_hz: float = CONTROL_HZ,
         ik_settings: IKSettings = IKSettings(),
         leash: Leash = Leash(),
+        gains: PDGains = PDGains(),
         controller: str = "ik",
     ) -> None:
         if task not in TASKS:
@@ -98,6 +99,7 @@ class TeleopEnv:
             workspace=TABLE_WORKSPACE,
             leash=leash,
             ik_settings=ik_settings,
+            gains=gains,
             obstacle_geoms=TABLE_OBSTACLES,
         )
         self.arm = self.controller.arm

@@ -56,8 +56,10 @@ class FeedbackSensor:
         tcp = self.env.obs["robot0_eef_pos"]
         np.subtract(tcp, self._tcp, out=self._moved)
         self._tcp[:] = tcp
-        # at the leash end while moving fast is only the arm lagging; at it and (nearly) still is pressing
-        blocked = self.env.ik.target.at_leash and float(self._moved @ self._moved) < BLOCKED_STEP**2
+        # at the leash end while moving fast is only the arm lagging; at it and (nearly) still is pressing, which lasts
+        # until the target is back inside the leash (an arm inching along at its reach does not pulse again and again)
+        at_leash = self.env.ik.target.at_leash
+        blocked = at_leash and (self._last.leash or float(self._moved @ self._moved) < BLOCKED_STEP**2)
         now = Feedback(
             grasp=self.grasping(),
             leash=blocked,

@@ -83,6 +83,7 @@ def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 8
         "controller": controller,
         "ik_settings": asdict(env.ik.solver.settings),
         "leash": asdict(env.ik.target.leash),
+        "gains": asdict(env.controller.gains),  # the torque PD (and how it saturates)
         "look": look_of(env.model),  # which look made the images (mjteleop.sim.looks)
     }
     env_args = robosuite_env.env_args(env.task.name, control_freq, env.task.horizon, camera_kwargs(cameras, image_size))

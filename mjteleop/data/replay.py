@@ -38,6 +38,7 @@ from mjteleop.env import CONTROLLERS, TeleopEnv
 from mjteleop.errors import MjteleopError
 from mjteleop.ik.pose_target import Leash
 from mjteleop.ik.solver import IKSettings
+from mjteleop.sim.actuation import PDGains
 from mjteleop.sim.robot import Robot
 from mjteleop.sim.scene import Scene
 
@@ -295,6 +296,7 @@ def rebuild_env(settings: dict, scene: Scene, where: str, controller: str | None
             control_hz=float(settings["control_freq"]),
             ik_settings=IKSettings(**settings["ik_settings"]),
             leash=Leash(**settings["leash"]),
+            gains=PDGains(**settings["gains"]) if "gains" in settings else PDGains(saturation="clip"),  # older files clip
             controller=controller or recorded_controller(settings) or "ik",
         )
     except MjteleopError as exc:

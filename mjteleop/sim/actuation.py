@@ -60,10 +60,17 @@ def _require_actuators(model: mujoco.MjModel, arm: Arm) -> None:
 
 @dataclass(frozen=True)
 class PDGains:
-    """Joint-space PD stiffness as a natural frequency and damping ratio, scaled by each joint's inertia."""
+    """Joint-space PD stiffness as a natural frequency and damping ratio, scaled by each joint's inertia, and what
+    happens where a torque motor saturates: "scale" the PD part of all joints together (keeps the motion's joint-space
+    direction), or "clip" each motor alone as MuJoCo does (how files recorded before "scale" existed were made)."""
 
     frequency: float = 8.0  # Hz
     damping_ratio: float = 1.0
+    saturation: str = "scale"
+
+    def __post_init__(self) -> None:
+        if self.saturation not in ("scale", "clip"):
+            raise ActuationError(f'saturation is "scale" or "clip", not {self.saturation!r}')
 
 
 class JointDriver(abc.ABC):
@@ -297,6 +304,7 @@ class TorqueDriver(JointDriver):
         self._ctrl_low = np.where(limited, model.actuator_ctrlrange[ids, 0], -np.inf)
         self._ctrl_high = np.where(limited, model.actuator_ctrlrange[ids, 1], np.inf)
         self._pd = np.zeros(arm.dof)
+        self._scale_saturated = gains.saturation == "scale"
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
         """Take the current joint-space inertia, then hold ``targets``."""
@@ -336,7 +344,7 @@ class TorqueDriver(JointDriver):
             tau *= self._ctrl_per_torque
             pd *= self._ctrl_per_torque
         tau += pd
-        if np.any(tau > self._ctrl_high) or np.any(tau < self._ctrl_low):
+        if self._scale_saturated and (np.any(tau > self._ctrl_high) or np.any(tau < self._ctrl_low)):
             tau -= pd
             pd *= self._saturation_scale(tau, pd)
             tau += pd

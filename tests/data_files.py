@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 from mjteleop.cli import main
@@ -42,3 +44,20 @@ def cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
 def fingerprint(path: Path) -> tuple[str, int]:
     """Content hash and modification time: both must survive a rejected command."""
     return hashlib.sha256(path.read_bytes()).hexdigest(), path.stat().st_mtime_ns
+
+
+@contextlib.contextmanager
+def tmpfs(folder: Path, megabytes: int) -> Iterator[Path]:
+    """A real tmpfs of ``megabytes`` mounted at ``folder`` (made here) for a full-disk test; CI runs as root, and
+    failing to mount fails the test."""
+    import pytest
+
+    folder.mkdir()
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={megabytes}m", "tmpfs", str(folder)], capture_output=True,
+                          text=True)
+    if proc.returncode != 0:
+        pytest.fail(f"cannot mount a tmpfs (needs root): {proc.stderr.strip()}")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "-l", str(folder)], check=True)

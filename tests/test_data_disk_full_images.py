@@ -20,20 +20,15 @@ import h5py
 import numpy as np
 import pytest
 
-from data_files import record
+from data_files import record, tmpfs
 from mjteleop.data.layout import DATA, stored_bytes, write_demo
 
 
 @pytest.fixture
 def disk(tmp_path):
     """A real 160 MB tmpfs (room for the free-space check of an 84 px camera episode; CI runs as root)."""
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=160m", "tmpfs", str(mount)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        pytest.fail(f"cannot mount a tmpfs (needs root): {proc.stderr.strip()}")
-    yield mount
-    subprocess.run(["umount", str(mount)], check=True)
+    with tmpfs(tmp_path / "disk", 160) as mount:
+        yield mount
 
 FILL_AFTER_RESERVE = textwrap.dedent("""
     import os, shutil, sys

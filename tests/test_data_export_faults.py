@@ -17,7 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from data_files import cli, fingerprint, record
+from data_files import cli, fingerprint, record, tmpfs
 
 from mjteleop.cli import main
 
@@ -234,13 +234,8 @@ def test_a_killed_render_worker_is_one_line_and_the_file_is_unchanged(copy):
 @pytest.fixture
 def small_disk(tmp_path):
     """A real 24 MB tmpfs (CI runs as root; failing to mount fails the test)."""
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=24m", "tmpfs", str(mount)], capture_output=True, text=True)
-    if done.returncode != 0:
-        pytest.fail(f"cannot mount a tmpfs (needs root): {done.stderr.strip()}")
-    yield mount
-    subprocess.run(["umount", "-l", str(mount)], check=True)
+    with tmpfs(tmp_path / "disk", 24) as mount:
+        yield mount
 
 
 def _fill(folder: Path, leave: int) -> None:

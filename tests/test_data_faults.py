@@ -14,7 +14,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from data_files import cli, fingerprint, record
+from data_files import cli, fingerprint, record, tmpfs
 
 from mjteleop.cli import main
 
@@ -87,13 +87,8 @@ def test_readers_see_a_consistent_file_while_another_process_appends_50_episodes
 @pytest.fixture
 def small_disk(tmp_path):
     """A real 40 MB tmpfs mounted for the test (CI runs as root; failing to mount fails the test)."""
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=40m", "tmpfs", str(mount)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        pytest.fail(f"cannot mount a tmpfs (needs root): {proc.stderr.strip()}")
-    yield mount
-    subprocess.run(["umount", str(mount)], check=True)
+    with tmpfs(tmp_path / "disk", 40) as mount:
+        yield mount
 
 
 def _fill(folder: Path, leave: int) -> None:

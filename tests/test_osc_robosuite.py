@@ -68,7 +68,8 @@ def recorded(tmp_path_factory) -> dict[str, Path]:
 
 # -- the same controller ------------------------------------------------------------------------------------------
 def _our_torques(path: Path, task: str) -> dict[tuple[str, int], np.ndarray]:
-    """Our clipped substep-0 arm torques at every recorded (state, action), demo by demo in step order."""
+    """Our substep-0 arm torques at every recorded (state, action), demo by demo in step order: unclipped, then
+    clipped to the actuators' ctrl range (what is written to data.ctrl), 14 values."""
     out = {}
     with open_file(path) as f:
         for name in sorted(f["data"], key=lambda n: int(n.split("_")[-1])):
@@ -76,14 +77,14 @@ def _our_torques(path: Path, task: str) -> dict[tuple[str, int], np.ndarray]:
             env = TeleopEnv(task, scene=demo.scene, controller="osc")
             for step, (state, action) in enumerate(zip(demo.states, demo.actions)):
                 env.set_robosuite_state(state, new_episode=step == 0)  # robosuite's start at step 0
-                _, clipped = env.osc.substep0_torques(env.data, action)
-                out[(name, step)] = np.asarray(clipped, dtype=float)
+                unclipped, clipped = env.osc.substep0_torques(env.data, action)
+                out[(name, step)] = np.r_[unclipped, clipped].astype(float)
     return out
 
 
 @pytest.fixture(scope="module")
 def torques(recorded, tmp_path_factory) -> dict[str, list[tuple[str, int, np.ndarray, np.ndarray]]]:
-    """Per task: (demo, step, ours, robosuite's) for every recorded pair."""
+    """Per task: (demo, step, ours, robosuite's) for every recorded pair, each [7 unclipped, 7 clipped] N*m."""
     compared = {}
     for task, folder in recorded.items():
         ours = _our_torques(folder / "demo.hdf5", task)
@@ -91,7 +92,7 @@ def torques(recorded, tmp_path_factory) -> dict[str, list[tuple[str, int, np.nda
         pairs.write_text(json.dumps([[name, step] for name, step in ours]))
         theirs = _side([SCRIPTS / "osc_torques.py", folder / "demo.hdf5", pairs], folder)
         assert theirs["numba"], "robosuite's numba-compiled control_utils were off"
-        compared[task] = [(p["demo"], p["step"], ours[(p["demo"], p["step"])], np.asarray(p["ctrl"]))
+        compared[task] = [(p["demo"], p["step"], ours[(p["demo"], p["step"])], np.r_[p["torques"], p["ctrl"]])
                           for p in theirs["pairs"]]
         assert len(compared[task]) == len(ours)
     return compared
@@ -100,9 +101,11 @@ def torques(recorded, tmp_path_factory) -> dict[str, list[tuple[str, int, np.nda
 def test_our_osc_torques_equal_robosuites_on_1000_recorded_pairs(torques):
     total, worst = 0, 0.0
     for task, rows in torques.items():
+        clipped = np.mean([np.any(theirs[:7] != theirs[7:]) for _, _, _, theirs in rows])
+        print(f"{task}: robosuite clipped some joint's torque at {clipped:.0%} of the pairs")
         gaps = np.array([np.max(np.abs(ours - theirs)) for _, _, ours, theirs in rows])
         firsts = [gap for (_, step, _, _), gap in zip(rows, gaps) if step == 0]
-        print(f"{task}: {len(rows)} pairs, max |our torque - robosuite's| {gaps.max():.3g} N*m "
+        print(f"{task}: {len(rows)} pairs, max |our torque - robosuite's| (unclipped and clipped) {gaps.max():.3g} N*m "
               f"(at step 0 of each demo: {max(firsts):.3g}; later steps: {max(gaps[[r[1] > 0 for r in rows]]):.3g})")
         total += len(rows)
         worst = max(worst, float(gaps.max()))

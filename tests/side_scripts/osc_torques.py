@@ -30,14 +30,14 @@ def torques(path: str, pairs: list[tuple[str, int]]) -> list[dict]:
     out = []
     with h5py.File(path, "r") as f:
         env = env_from_file(f)
-        robot = env.robots[0]
-        arm = robot._ref_actuators_indexes_dict["right"]
-        hand = robot._ref_actuators_indexes_dict["right_gripper"]
         for demo in (name for name in demo_names(f) if name in wanted):
             group = f[f"data/{demo}"]
             states, actions = group["states"][()], group["actions"][()]
             reset_to_model_file(env, group.attrs["model_file"])
-            controller = robot.part_controllers["right"]  # built anew by each reset
+            robot = env.robots[0]  # env.reset() builds the robot, reset_from_xml_string its controllers, anew
+            controller = robot.part_controllers["right"]
+            arm = robot._ref_actuators_indexes_dict["right"]
+            hand = robot._ref_actuators_indexes_dict["right_gripper"]
             for step in range(max(wanted[demo]) + 1):
                 set_state(env, states[step])
                 env.sim.step1()

@@ -75,18 +75,22 @@ def _run(command: list[str], log: Path, env: dict[str, str] | None = None, cwd: 
     return proc.stdout
 
 
-def record_ours(folder: Path, demos: int) -> Path:
+def record_ours(folder: Path, demos: int, reuse: bool) -> Path:
     """Scripted-expert Lift demos through the real command line in OSC mode."""
     path = folder / "ours.hdf5"
+    if reuse and path.exists():
+        return path
     _run([sys.executable, "-m", "mjteleop", "lift", "--device", "scripted", "--controller", "osc", "--render", "none",
           "--max-fr", "0", "--episodes", str(demos), "--out", str(path), "--overwrite"], folder / "record_ours.log",
          env={**os.environ, "MUJOCO_GL": "egl"})
     return path
 
 
-def record_robosuite(folder: Path, demos: int, site: Path) -> Path:
+def record_robosuite(folder: Path, demos: int, site: Path, reuse: bool) -> Path:
     """Lift demos recorded by robosuite itself, then robomimic's conversion and low-dim observations."""
     raw = folder / "robosuite_raw"
+    if reuse and (raw / "low_dim.hdf5").exists():
+        return raw / "low_dim.hdf5"
     shutil.rmtree(raw, ignore_errors=True)
     raw.mkdir()
     python = str(ROBOSUITE.python())
@@ -140,6 +144,7 @@ def main() -> None:
     parser.add_argument("--horizon", type=int, default=200, help="evaluation horizon in control steps")
     parser.add_argument("--only", choices=("ours", "robosuite"), default=None, help="one training set only")
     parser.add_argument("--out", type=Path, default=None, help="keep data, configs, checkpoints and logs here")
+    parser.add_argument("--reuse", action="store_true", help="train on the data an earlier run left in --out")
     args = parser.parse_args()
 
     root = args.out or Path(tempfile.mkdtemp(prefix="bench-transfer-"))
@@ -152,7 +157,10 @@ def main() -> None:
         folder = root / source
         folder.mkdir(exist_ok=True)
         start = time.perf_counter()
-        data = record_ours(folder, args.demos) if source == "ours" else record_robosuite(folder, args.demos, site)
+        if source == "ours":
+            data = record_ours(folder, args.demos, args.reuse)
+        else:
+            data = record_robosuite(folder, args.demos, site, args.reuse)
         record_s = time.perf_counter() - start
         in_robosuite, checkpoint, train_s = train(folder, data, args, site)
         here = evaluate_here(folder, checkpoint, args)
@@ -164,7 +172,8 @@ def main() -> None:
             (f"{label}: success in mjteleop's Lift (osc)", f"{here:.2f}",
              "own simulator" if source == "ours" else "other simulator"),
             (f"{label}: other minus own", f"{(other - own) * 100:+.0f} pts",
-             f"{args.demos} demos recorded in {record_s:.0f} s, trained + robosuite rollouts {train_s:.0f} s"),
+             f"{args.demos} demos {'reused' if args.reuse else 'recorded'} in {record_s:.0f} s, "
+             f"trained + robosuite rollouts {train_s:.0f} s"),
         ]
     print_table("robomimic BC transfer, OSC_POSE actions (Lift)", rows)
     print(f"(BC MLP {args.layers}, {args.epochs} epochs x {args.steps_per_epoch} steps, batch 100; {args.rollouts} "

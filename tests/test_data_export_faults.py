@@ -6,6 +6,7 @@ scratch copy, lock or worker process is left behind. Real processes, real signal
 from __future__ import annotations
 
 import json
+import errno
 import os
 import shutil
 import signal
@@ -239,9 +240,19 @@ def small_disk(tmp_path):
 
 
 def _fill(folder: Path, leave: int) -> None:
-    free = shutil.disk_usage(folder).free
-    with open(folder / "ballast", "wb") as f:
-        os.posix_fallocate(f.fileno(), 0, max(free - leave, 1))
+    """Take all but ``leave`` bytes of the disk, as another program would; the export may reserve space meanwhile,
+    so a request for what was free a moment ago is retried with what is free now."""
+    with open(folder / "ballast", "ab") as f:
+        for _ in range(100):
+            free = shutil.disk_usage(folder).free
+            if free <= leave:
+                return
+            try:
+                os.posix_fallocate(f.fileno(), os.fstat(f.fileno()).st_size, free - leave)
+                return
+            except OSError as exc:
+                if exc.errno != errno.ENOSPC:
+                    raise
 
 
 @pytest.mark.parametrize("room", ["none", "the copy only"])

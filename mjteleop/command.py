@@ -48,15 +48,20 @@ class Command:
     0.5 rad). ``gripper`` is in [-1, 1], -1 open, +1 closed. ``target`` is an optional absolute
     end-effector pose (x, y, z, qw, qx, qy, qz) for absolute-mode devices; when set it overrides
     the twist. Devices own one Command and update it in place, so reading allocates nothing.
+    ``stamp`` is when the oldest input this command is the first to reflect arrived
+    (``time.perf_counter`` seconds; 0.0: nothing new since the last command), for the latency
+    the session measures from it (:mod:`mjteleop.latency`).
     """
 
     twist: np.ndarray = field(default_factory=lambda: np.zeros(6))
     gripper: float = -1.0
     events: Event = Event.NONE
     target: np.ndarray | None = None
+    stamp: float = 0.0
 
     def clear(self) -> None:
-        """Zero the motion and drop events; the gripper keeps its value."""
+        """Zero the motion and drop events and the input stamp; the gripper keeps its value."""
         self.twist[:] = 0.0
         self.events = Event.NONE
         self.target = None
+        self.stamp = 0.0

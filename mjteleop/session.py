@@ -14,10 +14,12 @@ from mjteleop.command import Event
 from mjteleop.devices.device import Device
 from mjteleop.env import TeleopEnv
 from mjteleop.feedback import FeedbackSensor
+from mjteleop.latency import LatencyMeter
 from mjteleop.rewind import Rewinder
 
 NOTE_SECONDS = 2.0  # how long a notice such as "rewound to 3.2 s" stays on screen
 STEPS_AFTER_SUCCESS = 10  # robosuite's collector ends an episode once success has held this many more steps
+POLL_PERIOD = 0.004  # s between polls of a queued device (a gamepad) while the loop waits for the next step
 
 
 @dataclass
@@ -45,6 +47,7 @@ class LoopStatus:
     realtime_factor: float = 0.0  # simulated time / wall time in this episode
     loop_time: float = 0.0  # s of work per control step (device, IK, physics, display), smoothed
     behind: bool = False  # the last 20 steps were each late
+    latency: tuple[float, float] | None = None  # s from device input to frame (p50, p95), see mjteleop.latency
     episodes_kept: int = 0
     messages: list[str] = field(default_factory=list)
     reviewing: bool = False  # the episode has ended and waits to be kept or discarded
@@ -62,7 +65,8 @@ class Recorder(Protocol):
 
 
 class Display(Protocol):
-    """Shows the simulation; ``render`` returns False when the user closed it."""
+    """Shows the simulation; ``render`` returns False when the user closed it. A display whose
+    ``live`` attribute is True has the frame in hand when ``render`` returns (the HUD's latency)."""
 
     def render(self, status: LoopStatus) -> bool: ...
 
@@ -111,6 +115,9 @@ class Session:
         self.rewinder = Rewinder(env, device)
         feels = type(device).feedback is not Device.feedback  # only devices with haptics get events
         self.sensor = FeedbackSensor(env) if rumble and feels else None
+        self.latency = LatencyMeter()
+        self._polls = type(device).poll is not Device.poll
+        self._live = bool(getattr(display, "live", False))  # shows each frame as rendered (not a video written later)
 
     def run(self, episodes: int | None, seed: int | None = 0) -> list[EpisodeResult]:
         """Run ``episodes`` episodes (None: until quit) with seeds ``seed``, ``seed + 1``, ..."""
@@ -140,7 +147,7 @@ class Session:
         """One episode: until the task has held success for ``STEPS_AFTER_SUCCESS`` more steps, the
         horizon, a reset or quit."""
         env, device, status, action = self.env, self.device, self.status, self._action
-        rewinder, sensor = self.rewinder, self.sensor
+        rewinder, sensor, latency = self.rewinder, self.sensor, self.latency
         obs = env.reset(seed)
         device.reset()
         rewinder.begin()
@@ -188,6 +195,7 @@ class Session:
                 env.command_action(command, action)  # absolute targets become the delta that brings the arm there
                 if self.recorder is not None:
                     self.recorder.record(action)
+                latency.stepped(command.stamp, time.perf_counter())
                 obs = env.step(action)
                 if self.recorder is not None:
                     self.recorder.observe()
@@ -198,13 +206,17 @@ class Session:
                     device.feedback(sensor.sense(status.success))
             if status.note and time.monotonic() - note_time > NOTE_SECONDS:
                 status.note = ""
-            if self.display is not None and not self.display.render(status):
-                self.quit, ended_by = True, "quit"
-                break
+            if self.display is not None:
+                if not self.display.render(status):
+                    self.quit, ended_by = True, "quit"
+                    break
+                if self._live:
+                    latency.drawn(time.perf_counter())
+            status.latency = latency.summary()
             work = time.perf_counter() - tick
             status.loop_time = work if status.loop_time == 0.0 else status.loop_time + 0.1 * (work - status.loop_time)
             if limiter is not None:
-                limiter.sleep()
+                self._wait(limiter)
                 late_steps = late_steps + 1 if limiter.slack < -0.1 * limiter.period else 0
                 status.behind = late_steps >= 20
                 if status.behind and not self._said_behind:
@@ -215,6 +227,14 @@ class Session:
             elapsed = time.perf_counter() - start
             status.realtime_factor = env.steps * env.control_dt / elapsed if elapsed > 0 else 0.0
         return EpisodeResult(index, seed, status.success, env.steps, time.perf_counter() - start, ended_by, review)
+
+    def _wait(self, limiter: RateLimiter) -> None:
+        """Until the next step; a device whose input waits in a queue is polled meanwhile, to time it."""
+        if self._polls:
+            while limiter.remaining() > POLL_PERIOD:
+                time.sleep(POLL_PERIOD)
+                self.device.poll()
+        limiter.sleep()
 
     def _review(self) -> str:
         """Hold the finished episode until the operator decides: "kept", "discarded" or "rewind".

@@ -191,6 +191,24 @@ def test_held_key_moves_until_released(x_window, keyboard):
     assert events[0] == "press" and events[-1] == "release"
 
 
+def test_key_changes_are_stamped_when_the_listener_hears_them(x_window, keyboard):
+    """Command.stamp: the arrival of the oldest key change not yet read, once (the latency's start)."""
+    keyboard.read({})
+    assert keyboard.read({}).stamp == 0.0
+    before = time.perf_counter()
+    xdotool("keydown", "Up")
+    stamps: list[float] = []
+    read_until(keyboard, lambda c: c.twist[X] == 1.0 and not stamps.append(c.stamp))
+    stamp = next(s for s in stamps if s)
+    print(f"key press stamped {1e3 * (stamp - before):.1f} ms after xdotool started")
+    assert before < stamp <= time.perf_counter() and stamps[-1] == stamp  # the read that shows it carries it
+    assert keyboard.read({}).stamp == 0.0  # held: nothing new
+    before = time.perf_counter()
+    xdotool("keyup", "Up")
+    read_until(keyboard, lambda c: not c.twist.any() and not stamps.append(c.stamp))
+    assert before < stamps[-1] <= time.perf_counter()
+
+
 def test_each_default_motion_key(x_window, keyboard):
     expected = {
         "Down": (X, -1.0), "Delete": (Y, 1.0), "Next": (Y, -1.0), "Home": (Z, 1.0), "End": (Z, -1.0),

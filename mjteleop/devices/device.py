@@ -63,6 +63,10 @@ class Device(abc.ABC):
     def read(self, observation: Observation) -> Command:
         """Return this step's command; ``observation`` is the task's low-dim observation dict."""
 
+    def poll(self) -> None:
+        """Between control steps: take input that waits in a queue now, so that its arrival time is
+        known (``Command.stamp``); devices whose input arrives on its own thread need not."""
+
     def reset(self) -> None:
         """Start a new episode: gripper open, no motion, no pending events."""
         self.command.clear()

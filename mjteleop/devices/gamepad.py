@@ -59,6 +59,7 @@ _EVENT_TYPES = [
     pygame.JOYBUTTONDOWN,
     pygame.JOYBUTTONUP,
 ]
+_INPUT_EVENTS = (pygame.CONTROLLERAXISMOTION, pygame.CONTROLLERBUTTONDOWN, pygame.CONTROLLERBUTTONUP)
 
 # (low-frequency motor, high-frequency motor, ms) per event, strongest first: one pulse per step.
 PULSES = (
@@ -202,6 +203,8 @@ class Gamepad(Device):
         self._negative_part = np.zeros(6)
         self._trigger_rest = [math.nan, math.nan]  # first value seen after open; nan = not yet
         self._pad: controller.Controller | None = None
+        self._queued: list[pygame.event.Event] = []  # taken by poll(), handled by the next read()
+        self._stamp = 0.0  # when the oldest input of this pad not yet read was taken from SDL (0.0: none)
         self._instance_id = -1
         self._pad_name = ""
         self._open(index)
@@ -212,7 +215,10 @@ class Gamepad(Device):
         """Apply queued hotplug and button events, then sample the sticks and triggers."""
         command = self.command
         command.events = Event.NONE
-        for event in pygame.event.get(_EVENT_TYPES):
+        self.poll()
+        events, self._queued = self._queued, []
+        command.stamp, self._stamp = self._stamp, 0.0
+        for event in events:
             if event.type == pygame.CONTROLLERBUTTONDOWN and event.instance_id == self._instance_id:
                 self._press(event.button)
             elif event.type == pygame.CONTROLLERDEVICEREMOVED and event.instance_id == self._instance_id:
@@ -231,6 +237,16 @@ class Gamepad(Device):
         self._positive_part *= self._scale
         self._set_twist(self._positive_part[:3], self._positive_part[3:])
         return command
+
+    def poll(self) -> None:
+        """Take SDL's queued events now. pygame passes on no event time, and SDL stamps an event when
+        it is pumped anyway (here), so input is timed to within the period between polls."""
+        events = pygame.event.get(_EVENT_TYPES)
+        if not events:
+            return
+        self._queued += events
+        if not self._stamp and any(e.type in _INPUT_EVENTS and e.instance_id == self._instance_id for e in events):
+            self._stamp = time.perf_counter()
 
     def feedback(self, feedback: Feedback) -> None:
         """One rumble pulse for the strongest event of this step; pads without rumble: nothing."""

@@ -142,6 +142,7 @@ class Keyboard(Device):
         self._angular = [0.0, 0.0, 0.0]
         self._nudges = [0.0] * 6  # press-to-nudge: presses since the last read, per twist component
         self._shift_pressed = False
+        self._stamp = 0.0  # when the oldest key change not yet read arrived (perf_counter; 0.0: none)
         reason = ""
         try:
             self._listener = _start_listener(self._on_press, self._on_release)
@@ -179,6 +180,7 @@ class Keyboard(Device):
                     self._angular[i - 3] = value
             toggles, self._toggles = self._toggles, 0
             command.events, self._events = self._events, Event.NONE
+            command.stamp, self._stamp = self._stamp, 0.0
             if self._rewind_repeat.fires(self._rewind_key in held, time.monotonic()):
                 command.events |= Event.REWIND
         if toggles % 2:
@@ -206,6 +208,7 @@ class Keyboard(Device):
             self._events = Event.NONE
             self._nudges = [0.0] * 6
             self._shift_pressed = False
+            self._stamp = 0.0
         super().reset()
 
     @property
@@ -217,7 +220,9 @@ class Keyboard(Device):
         """A key pressed in the viewer window: used only by press-to-nudge (pynput hears keys itself)."""
         if not self.presses_only:
             return False
+        now = time.perf_counter()
         with self._lock:
+            self._stamp = self._stamp or now
             if key in SHIFT_KEYS:
                 self._shift_pressed = True
                 return True
@@ -244,6 +249,7 @@ class Keyboard(Device):
             nudges, self._nudges = self._nudges, [0.0] * 6
             toggles, self._toggles = self._toggles, 0
             command.events, self._events = self._events, Event.NONE
+            command.stamp, self._stamp = self._stamp, 0.0
         if toggles % 2:
             command.gripper = -command.gripper
         self._set_twist([NUDGE * n for n in nudges[:3]], [NUDGE * n for n in nudges[3:]])
@@ -284,12 +290,16 @@ class Keyboard(Device):
 
     # -- listener thread -------------------------------------------------------------------
 
+    # pynput passes no event time: the listener thread hears each key as the X server sends it,
+    # so the time it runs is when the key arrived.
     def _on_press(self, key: Any) -> None:
+        now = time.perf_counter()
         name = _key_name(key)
         with self._lock:
             if name in self._held:  # auto-repeat of a held key
                 return
             self._held.add(name)
+            self._stamp = self._stamp or now
             action = self._actions.get(name)
             if action == "gripper":
                 self._toggles += 1
@@ -299,8 +309,10 @@ class Keyboard(Device):
                     self._rewind_repeat.pressed(time.monotonic())
 
     def _on_release(self, key: Any) -> None:
+        now = time.perf_counter()
         name = _key_name(key)
         with self._lock:
+            self._stamp = self._stamp or now
             if name in self._held:
                 self._held.discard(name)
             elif len(name) == 1:

@@ -53,7 +53,11 @@ class Takeover(Device):
         command.gripper = source.gripper
         command.target = source.target
         command.events = theirs.events | ours.events
+        command.stamp = theirs.stamp if self.intervening else 0.0
         return command
+
+    def poll(self) -> None:
+        self.human.poll()
 
     def reset(self) -> None:
         super().reset()

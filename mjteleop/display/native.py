@@ -128,6 +128,8 @@ class _TextFeed:
 class NativeViewer:
     """A passive MuJoCo viewer showing ``env`` with the target, the leash and the status overlay."""
 
+    live = True  # render() hands the viewer this step's state; it draws it with its next frame
+
     def __init__(self, env: TeleopEnv, device: Device, camera: str | None = None) -> None:
         fixed_camera = camera_id(env.model, camera) if camera is not None else -1
         check_display()

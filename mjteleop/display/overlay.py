@@ -14,6 +14,8 @@ def status_columns(status: LoopStatus, device: Device, task: str, horizon: int) 
     device_line = f"{device.status} (connected)" if device.connected else device.status
     recording = f"on, {status.episodes_kept} kept" if status.recording else "off"
     speed = f"{status.realtime_factor:.2f}x real time, loop {status.loop_time * 1e3:.1f} ms"
+    if status.latency is not None:
+        speed += f", latency {status.latency[0] * 1e3:.0f}/{status.latency[1] * 1e3:.0f} ms"
     if status.behind:
         speed += ", falling behind"
     episode = f"{status.episode}   step {status.step} / {horizon}" + ("   PAUSED" if status.paused else "")

@@ -78,7 +78,13 @@ CHILD = textwrap.dedent("""
         display = NativeViewer(env, device)
     session = Session(env, device, max_fr=20, display=display, log=io.StringIO(), rumble=False)
     session.latency = LatencyMeter(keep=True)
-    made = []
+    made, reads = [], []
+    read = device.read
+    def timed_read(observation):  # when each read returned, to show what lies between it and the step
+        command = read(observation)
+        reads.append(time.perf_counter())
+        return command
+    device.read = timed_read
 
     def inject():
         rng = random.Random(seed)
@@ -111,7 +117,8 @@ CHILD = textwrap.dedent("""
         end = made[i + 1] if i + 1 < len(made) else float("inf")
         match = next((s for s in samples if t <= s.stamp < end), None)
         if match is not None:
-            rows.append((match.stamp - t, match.ctrl - t, match.frame - t, match.ctrl - match.stamp))
+            last_read = max(r for r in reads if r <= match.ctrl)
+            rows.append((match.stamp - t, match.ctrl - t, match.frame - t, match.ctrl - last_read, match.frame - match.ctrl))
     print(json.dumps({"rows": rows, "inputs": len(made), "fps": fps, "hud": session.status.latency}))
 """)
 
@@ -156,12 +163,14 @@ def main() -> None:
                 result = json.loads(proc.stdout.strip().splitlines()[-1])
                 got = result["rows"]
                 label = f"{device}, render {render}"
-                seen, ctrl, frame, hud = (list(col) for col in zip(*got))
+                seen, ctrl, frame, read_gap, drawn = (list(col) for col in zip(*got))
                 rows.append((f"{label}: inputs timed", f"{len(got)} / {result['inputs']}"))
                 rows.append((f"{label}: input -> device has it", ms(seen), "ms p50 / p95"))
                 rows.append((f"{label}: input -> ctrl (control step)", ms(ctrl), "ms p50 / p95"))
+                rows.append((f"{label}:   of which device read -> step", ms(read_gap), "ms p50 / p95"))
                 if render == "native":
                     rows.append((f"{label}: input -> frame to viewer", ms(frame), "ms p50 / p95"))
+                    rows.append((f"{label}:   of which step -> frame", ms(drawn), "ms p50 / p95 (IK, physics, render)"))
                     rows.append((f"{label}: viewer draws", f"{result['fps']:.1f}", "frames/s (Xvfb, llvmpipe)"))
                 hud_value = result["hud"]
                 if hud_value:

@@ -7,17 +7,28 @@ OSC_POSE controller in the ROBOSUITE side environment of tests/side_env.py (mujo
 step, no renderer, no camera). mjteleop's IK mode runs too, for reference. The rounds alternate between the
 simulators so a busy machine slows both alike; the table gives each one's median.
 
-Run: python benchmarks/bench_osc_speed.py [--steps 1000] [--rounds 3]
+Before that, the OSC's cost per physics substep by part (mj_step1 + mj_step2, reading the state, the torques,
+writing ctrl), timed on the states of one Lift episode; ``--against REV`` also times the OSC of git revision REV
+(mjteleop/osc/ as it was there) on the same states, interleaved with today's, and prints the largest torque
+difference between the two.
+
+Run: python benchmarks/bench_osc_speed.py [--steps 1000] [--rounds 3] [--against REV]
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
+import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+
+import mujoco
 
 import numpy as np
 
@@ -80,12 +91,121 @@ def robosuite(steps: int, episode: int) -> float:
     return float(json.loads(proc.stdout.strip().splitlines()[-1])["steps_per_s"])
 
 
+def _controller_at(rev: str):  # noqa: ANN202  (the OSCController class of that revision)
+    """mjteleop/osc/ of git revision ``rev``, imported under another package name beside today's."""
+    root = Path(__file__).resolve().parent.parent
+    folder = Path(tempfile.mkdtemp()) / "osc_then"
+    folder.mkdir()
+    for name in ("__init__", "controller", "opspace", "rotations", "dynamics"):
+        text = subprocess.run(["git", "show", f"{rev}:mjteleop/osc/{name}.py"], cwd=root, capture_output=True,
+                              text=True, check=True).stdout
+        (folder / f"{name}.py").write_text(text.replace("mjteleop.osc.", "osc_then."))
+    sys.path.insert(0, str(folder.parent))
+    spec = importlib.util.spec_from_file_location("osc_then", folder / "__init__.py",
+                                                  submodule_search_locations=[str(folder)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["osc_then"] = module
+    spec.loader.exec_module(module)
+    return sys.modules["osc_then.controller"].OSCController
+
+
+def substep_costs(against: str | None, repeats: int = 15) -> list[tuple[str, ...]]:
+    """us per physics substep by part (best of ``repeats`` passes over 100 states of a Lift episode)."""
+    env = TeleopEnv("lift", controller="osc")
+    model, data, osc = env.model, env.data, env.osc
+    env.reset(0)
+    kind = mujoco.mjtState.mjSTATE_INTEGRATION
+    states = []
+    for t in range(100):
+        state = np.empty(mujoco.mj_stateSize(model, kind))
+        mujoco.mj_getState(model, data, state, kind)
+        states.append(state)
+        env.step(action(t))
+    scratch = mujoco.MjData(model)
+    gripper = osc.gripper.ctrl()
+
+    def each(work) -> float:  # best mean us over the states
+        best = np.inf
+        for _ in range(repeats):
+            start = time.perf_counter()
+            for state in states:
+                mujoco.mj_setState(model, scratch, state, kind)
+                work()
+            best = min(best, (time.perf_counter() - start) / len(states))
+        return best * 1e6
+
+    def physics() -> None:
+        mujoco.mj_step1(model, scratch)
+        mujoco.mj_step2(model, scratch)
+
+    def controller(c):  # noqa: ANN001, ANN202
+        def substep() -> None:
+            mujoco.mj_step1(model, scratch)
+            c._read(scratch)
+            c._write(scratch, c._compute(), gripper) if c is osc else c._write(scratch, c._compute())
+            mujoco.mj_step2(model, scratch)
+        return substep
+
+    then = None
+    if against:
+        then = _controller_at(against)(model, osc.arm.frame_name(model), "robot0_right_center",
+                                       joints=[model.joint(j).name for j in osc.arm.joint_ids],
+                                       gripper=osc.gripper.ids.tolist(), nullspace_qpos=osc.q0)
+        then.reset(scratch)
+        worst = 0.0
+        for state in states:
+            torques = []
+            for c in (then, osc):
+                mujoco.mj_setState(model, scratch, state, kind)
+                mujoco.mj_step1(model, scratch)
+                c._read(scratch)
+                c.goal_pos, c.goal_ori = osc.goal_pos, osc.goal_ori
+                torques.append(c._compute().copy())
+            worst = max(worst, float(np.abs(torques[0] - torques[1]).max()))
+    def step1() -> None:
+        mujoco.mj_step1(model, scratch)
+
+    def step1_read() -> None:
+        mujoco.mj_step1(model, scratch)
+        osc._read(scratch)
+
+    def step1_read_compute() -> None:
+        step1_read()
+        osc._compute()
+
+    parts = {"mj_step1": step1, "mj_step1 + mj_step2": physics, "+ read": step1_read, "+ torques": step1_read_compute,
+             "today": controller(osc)}
+    if then is not None:
+        parts["then"] = controller(then)
+    costs: dict[str, list[float]] = {name: [] for name in parts}
+    for _ in range(3):  # interleaved rounds
+        for name, work in parts.items():
+            costs[name].append(each(work))
+    best = {name: min(v) for name, v in costs.items()}
+    rows = [
+        ("physics: mj_step1 + mj_step2", f"{best['mj_step1 + mj_step2']:.1f} us"),
+        ("read: Jacobians, mj_fullM, the state", f"{best['+ read'] - best['mj_step1']:.1f} us"),
+        ("torques: task inertias, wrench, null space", f"{best['+ torques'] - best['+ read']:.1f} us"),
+        ("whole substep", f"{best['today']:.1f} us", f"OSC in Python {best['today'] - best['mj_step1 + mj_step2']:.1f} us"),
+    ]
+    if then is not None:
+        rows.append((f"whole substep, mjteleop/osc at {against}", f"{best['then']:.1f} us",
+                     f"OSC in Python {best['then'] - best['mj_step1 + mj_step2']:.1f} us"))
+        rows.append((f"at {against} / today", f"{best['then'] / best['today']:.2f}x"))
+        rows.append(("max |torque today - then|", f"{worst:.2g} N*m", f"{len(states)} states"))
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1000, help="timed control steps per simulator and round")
     parser.add_argument("--episode", type=int, default=200, help="steps between (untimed) resets")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--against", help="git revision whose mjteleop/osc/ to time beside today's")
     args = parser.parse_args()
+    print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} (2 cores, shared)")
+    print_table("OSC per physics substep (Lift, best of 15 passes)", substep_costs(args.against))
+    print()
     rates: dict[str, list[float]] = {"osc": [], "robosuite": [], "ik": []}
     for _ in range(args.rounds):
         rates["osc"].append(ours("osc", args.steps, args.episode))

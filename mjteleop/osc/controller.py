@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from mjteleop.osc.opspace import nullspace_torques, opspace_matrices
+from mjteleop.osc.opspace import inv, nullspace_torques, task_inertias
 from mjteleop.osc.rotations import axisangle2quat, make_pose, orientation_error, pose_inv, quat2mat
 from mjteleop.sim.arm import Arm, ArmSpecError, name2id
 
@@ -108,6 +108,8 @@ class OSCController:
         self.qpos_index = self.arm.qpos_adr
         self.qvel_index = self.arm.dof_adr
         self.actuators = self.arm.actuator_ids
+        ids = self.actuators
+        self._ctrl = slice(ids[0], ids[-1] + 1) if np.array_equal(ids, np.arange(ids[0], ids[-1] + 1)) else ids
         self.ctrl_low = model.actuator_ctrlrange[self.actuators, 0].copy()
         self.ctrl_high = model.actuator_ctrlrange[self.actuators, 1].copy()
         self.gripper = GripperRamp(model, gripper_ids, config)
@@ -122,8 +124,12 @@ class OSCController:
         self.kp = np.ones(6) * config.kp
         self.kd = 2 * np.sqrt(self.kp) * config.damping_ratio
         nv = model.nv
-        self._jacp, self._jacr = np.zeros((3, nv)), np.zeros((3, nv))
+        self._jac, self._base_jac = np.zeros((6, nv)), np.zeros((6, nv))  # grip site's, base site's: position rows, rotation rows
         self._full_mass = np.zeros((nv, nv))
+        dofs, qpos = self.qvel_index, self.qpos_index
+        # the arm's dofs as a slice when they are consecutive (views instead of gathered copies), else their indices
+        self._dofs = slice(dofs[0], dofs[-1] + 1) if np.array_equal(dofs, np.arange(dofs[0], dofs[-1] + 1)) else dofs
+        self._qpos = slice(qpos[0], qpos[-1] + 1) if np.array_equal(qpos, np.arange(qpos[0], qpos[-1] + 1)) else qpos
         self.goal_pos = np.zeros(3)  # in the origin frame
         self.goal_ori = np.eye(3)
         self.torques = np.zeros(self.arm.dof)  # the last unclipped arm torques
@@ -165,7 +171,8 @@ class OSCController:
             if i == 0:
                 self._first_readings()
                 self._set_goal(action)
-            self._write(data, self._compute())
+                gripper = self.gripper.ctrl()  # the ramp moves once per action
+            self._write(data, self._compute(), gripper)
             mujoco.mj_step2(model, data)
 
     def substep0_torques(self, data: mujoco.MjData, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -199,29 +206,28 @@ class OSCController:
 
     # -- robosuite's steps -----------------------------------------------------------------
     def _read(self, data: mujoco.MjData) -> None:
-        """robosuite's Controller.update and update_origin on the state mj_step1 left."""
-        model, jacp, jacr = self.model, self._jacp, self._jacr
-        self.origin_pos = np.array(data.site_xpos[self.origin_id])
-        self.origin_ori = np.array(data.site_xmat[self.origin_id].reshape([3, 3]))
-        self.ref_pos = np.array(data.site_xpos[self.site_id])
-        self.ref_ori = np.array(data.site_xmat[self.site_id].reshape([3, 3]))
-        mujoco.mj_jacSite(model, data, jacp, jacr, self.site_id)
-        self.ref_pos_vel = np.dot(jacp, data.qvel)
-        self.ref_ori_vel = np.dot(jacr, data.qvel)
-        self.jac_pos = np.array(jacp[:, self.qvel_index])
-        self.jac_ori = np.array(jacr[:, self.qvel_index])
-        self.jac_full = np.vstack([self.jac_pos, self.jac_ori])
-        mujoco.mj_jacSite(model, data, jacp, jacr, self.origin_id)
-        self.base_pos_vel = np.dot(jacp, data.qvel)
-        self.base_ori_vel = np.dot(jacr, data.qvel)
-        self.joint_pos = np.array(data.qpos[self.qpos_index])
-        self.joint_vel = np.array(data.qvel[self.qvel_index])
-        _full_inertia(model, data, self._full_mass)
-        self.mass = self._full_mass[self.qvel_index, :][:, self.qvel_index]
-        self.bias = data.qfrc_bias[self.qvel_index]
+        """robosuite's Controller.update and update_origin on the state mj_step1 left.
 
-    _STALE = ("ref_pos", "ref_ori", "ref_pos_vel", "ref_ori_vel", "jac_pos", "jac_ori", "jac_full", "joint_pos",
-              "joint_vel", "mass")  # what robosuite's Controller.update reads (not the origin, not qfrc_bias)
+        The Jacobians and the inertia are views into buffers the next read overwrites (the stale first readings
+        are copies)."""
+        model, jac, base, dofs = self.model, self._jac, self._base_jac, self._dofs
+        self.origin_pos = data.site_xpos[self.origin_id].copy()
+        self.origin_ori = data.site_xmat[self.origin_id].reshape(3, 3).copy()
+        self.ref_pos = data.site_xpos[self.site_id].copy()
+        self.ref_ori = data.site_xmat[self.site_id].reshape(3, 3).copy()
+        mujoco.mj_jacSite(model, data, jac[:3], jac[3:], self.site_id)
+        self.ref_vel = jac @ data.qvel  # position rows, then rotation rows
+        self.jac_full = jac[:, dofs]
+        mujoco.mj_jacSite(model, data, base[:3], base[3:], self.origin_id)
+        self.base_vel = base @ data.qvel
+        self.joint_pos = data.qpos[self._qpos].copy()
+        self.joint_vel = data.qvel[dofs].copy()
+        _full_inertia(model, data, self._full_mass)
+        self.mass = self._full_mass[dofs, dofs] if isinstance(dofs, slice) else self._full_mass[np.ix_(dofs, dofs)]
+        self.bias = data.qfrc_bias[dofs].copy()
+
+    _STALE = ("ref_pos", "ref_ori", "ref_vel", "jac_full", "joint_pos", "joint_vel", "mass")
+    # what robosuite's Controller.update reads (not the origin, not qfrc_bias)
 
     def _readings(self) -> dict[str, np.ndarray]:
         return {name: getattr(self, name).copy() for name in self._STALE}
@@ -253,26 +259,27 @@ class OSCController:
 
     def _compute(self) -> np.ndarray:
         """OperationalSpaceController.run_controller: the arm torques, unclipped."""
-        kp, kd = self.kp, self.kd
-        desired_pos = self.origin_pos + np.dot(self.origin_ori, self.goal_pos)
-        desired_ori = np.dot(self.origin_ori, self.goal_ori)
-        ori_error = orientation_error(desired_ori, self.ref_ori)
-        position_error = desired_pos - self.ref_pos
-        vel_pos_error = -(self.ref_pos_vel - self.base_pos_vel)
-        force = np.multiply(position_error, kp[0:3]) + np.multiply(vel_pos_error, kd[0:3])
-        vel_ori_error = -(self.ref_ori_vel - self.base_ori_vel)
-        torque = np.multiply(ori_error, kp[3:6]) + np.multiply(vel_ori_error, kd[3:6])
-        lambda_full, lambda_pos, lambda_ori, nullspace = opspace_matrices(self.mass, self.jac_full, self.jac_pos, self.jac_ori)
+        desired_pos = self.origin_pos + self.origin_ori @ self.goal_pos
+        desired_ori = self.origin_ori @ self.goal_ori
+        error = np.empty(6)  # position, orientation
+        error[:3] = desired_pos - self.ref_pos
+        error[3:] = orientation_error(desired_ori, self.ref_ori)
+        vel_error = self.base_vel - self.ref_vel
+        force_torque = error * self.kp + vel_error * self.kd  # robosuite's desired force, then torque
+        jac, mass = self.jac_full, self.mass
+        jac_mass_inv = jac @ inv(mass)
+        lambda_full, lambda_pos, lambda_ori = task_inertias(jac_mass_inv, jac)
         if self.config.uncouple_pos_ori:
-            wrench = np.concatenate([np.dot(lambda_pos, force), np.dot(lambda_ori, torque)])
+            wrench = np.concatenate([lambda_pos @ force_torque[:3], lambda_ori @ force_torque[3:]])
         else:
-            wrench = np.dot(lambda_full, np.concatenate([force, torque]))
-        torques = np.dot(self.jac_full.T, wrench) + self.bias
-        torques += nullspace_torques(self.mass, nullspace, self.q0, self.joint_pos, self.joint_vel, self.config.nullspace_kp)
+            wrench = lambda_full @ force_torque
+        torques = jac.T @ wrench + self.bias
+        torques += nullspace_torques(mass, jac_mass_inv, jac, lambda_full, self.q0, self.joint_pos, self.joint_vel,
+                                     self.config.nullspace_kp)
         self.torques = torques
         return torques
 
-    def _write(self, data: mujoco.MjData, torques: np.ndarray) -> None:
-        data.ctrl[self.actuators] = np.clip(torques, self.ctrl_low, self.ctrl_high)
+    def _write(self, data: mujoco.MjData, torques: np.ndarray, gripper: np.ndarray) -> None:
+        data.ctrl[self._ctrl] = np.maximum(np.minimum(torques, self.ctrl_high), self.ctrl_low)  # np.clip, without its wrapper
         if self.gripper.ids.size:
-            data.ctrl[self.gripper.ids] = self.gripper.ctrl()
+            data.ctrl[self.gripper.ids] = gripper

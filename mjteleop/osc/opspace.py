@@ -1,8 +1,22 @@
-"""The operational-space matrices and null-space torques of robosuite 1.5.2's OSC (control_utils.py)."""
+"""The operational-space inertias and null-space torques of robosuite 1.5.2's OSC (control_utils.py), in few numpy calls.
+
+robosuite takes three pseudo-inverses (svd) per physics step: of J M^-1 J^T and of its position and rotation
+blocks. These matrices are symmetric positive definite and, on the Panda away from singularities, well-conditioned
+(1-norm condition below 200 on Lift episodes), where the pseudo-inverse is the inverse to cond * eps: one batched
+``inv`` gives all three. Near a singularity (the bound ``WELL_CONDITIONED`` exceeded) robosuite's own pinv is used.
+"""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+from numpy.linalg import _umath_linalg  # the gufunc np.linalg.inv calls, there since numpy 1.8
+
+# A singular matrix gives nan from the gufunc (np.linalg.inv raises instead); task_inertias then falls back to pinv.
+warnings.filterwarnings("ignore", "invalid value encountered in inv", RuntimeWarning, __name__)
+
+WELL_CONDITIONED = 1e5  # max |a_ij| max |inv(a)_ij| up to which pinv is taken as inv (1-norm condition <= 36 times it)
 
 
 def pinv(a: np.ndarray) -> np.ndarray:
@@ -14,21 +28,37 @@ def pinv(a: np.ndarray) -> np.ndarray:
     return np.matmul(vt.T, np.multiply(s[:, np.newaxis], u.T))
 
 
-def opspace_matrices(mass: np.ndarray, jac: np.ndarray, jac_pos: np.ndarray, jac_ori: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Full, positional and rotational task-space inertias (pinv of J M^-1 J^T each) and the null-space projector."""
-    mass_inv = np.linalg.inv(mass)
-    lambda_full = pinv(np.dot(np.dot(jac, mass_inv), jac.transpose()))
-    lambda_pos = pinv(np.dot(np.dot(jac_pos, mass_inv), jac_pos.transpose()))
-    lambda_ori = pinv(np.dot(np.dot(jac_ori, mass_inv), jac_ori.transpose()))
-    jbar = np.dot(mass_inv, jac.transpose()).dot(lambda_full)
-    nullspace = np.eye(jac.shape[-1], jac.shape[-1]) - np.dot(jbar, jac)
-    return lambda_full, lambda_pos, lambda_ori, nullspace
+def inv(a: np.ndarray) -> np.ndarray:
+    """np.linalg.inv of float64 matrices without its per-call checks (a quarter of its cost on 7 x 7); nan where singular."""
+    return _umath_linalg.inv(a, signature="d->d")
 
 
-def nullspace_torques(mass: np.ndarray, nullspace: np.ndarray, q0: np.ndarray, q: np.ndarray, qd: np.ndarray,
-                      kp: float = 10.0) -> np.ndarray:
-    """Joint PD toward ``q0`` (critically damped), mapped into the null space of the task."""
+def task_inertias(jac_mass_inv: np.ndarray, jac: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Full, positional and rotational task-space inertias: pinv of J M^-1 J^T, of J_pos M^-1 J_pos^T and of
+    J_ori M^-1 J_ori^T (the diagonal blocks of the first), from J M^-1 and a 6-row J.
+
+    The full matrix and the block-diagonal matrix of its two blocks are inverted in one call; the inverse of a
+    block-diagonal matrix is the block-diagonal matrix of the blocks' inverses (elimination never leaves a block).
+    """
+    task = jac_mass_inv @ jac.T
+    stack = np.zeros((2, 6, 6))
+    stack[0] = task
+    stack[1, :3, :3] = task[:3, :3]
+    stack[1, 3:, 3:] = task[3:, 3:]
+    inverses = inv(stack)
+    # largest entry of the matrices times that of their inverses (nan if singular): at least each one's 1-norm
+    # condition / 36 (6 x 6)
+    if np.abs(stack).max() * np.abs(inverses).max() <= WELL_CONDITIONED:
+        return inverses[0], inverses[1, :3, :3], inverses[1, 3:, 3:]
+    return pinv(task), pinv(task[:3, :3]), pinv(task[3:, 3:])
+
+
+def nullspace_torques(mass: np.ndarray, jac_mass_inv: np.ndarray, jac: np.ndarray, lambda_full: np.ndarray,
+                      q0: np.ndarray, q: np.ndarray, qd: np.ndarray, kp: float = 10.0) -> np.ndarray:
+    """Joint PD toward ``q0`` (critically damped), mapped into the null space of the task.
+
+    robosuite's N^T tau with N = I - M^-1 J^T Lambda J, as tau - J^T Lambda^T (J M^-1 tau): matrix-vector products
+    instead of forming N (M^-1 is symmetric)."""
     kv = np.sqrt(kp) * 2
-    pose_torques = np.dot(mass, (kp * (q0 - q) - kv * qd))
-    return np.dot(nullspace.transpose(), pose_torques)
+    pose_torques = mass @ (kp * (q0 - q) - kv * qd)
+    return pose_torques - jac.T @ (lambda_full.T @ (jac_mass_inv @ pose_torques))

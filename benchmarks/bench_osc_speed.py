@@ -18,6 +18,7 @@ Run: python benchmarks/bench_osc_speed.py [--steps 1000] [--rounds 3] [--against
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib.util
 import json
 import os
@@ -68,9 +69,14 @@ def action(t: int) -> np.ndarray:
     return np.array([0.5 * np.sin(t / 7), 0.5 * np.cos(t / 9), 0.3 * np.sin(t / 11), 0, 0, 0, np.sign(np.sin(t / 20 + 0.1))])
 
 
-def ours(controller: str, steps: int, episode: int) -> float:
-    """mjteleop's control steps per second with ``controller``."""
+def ours(controller: str, steps: int, episode: int, osc_class: type | None = None) -> float:
+    """mjteleop's control steps per second with ``controller`` (``osc_class``: another revision's OSCController)."""
     env = TeleopEnv("lift", controller=controller)
+    if osc_class is not None:
+        osc, model = env.osc, env.model
+        env.osc = osc_class(model, osc.arm.frame_name(model), "robot0_right_center",
+                            joints=[model.joint(j).name for j in osc.arm.joint_ids], gripper=osc.gripper.ids.tolist(),
+                            nullspace_qpos=osc.q0, control_dt=env.control_dt)
     env.reset(0)
     env.step(action(0))
     elapsed, done = 0.0, 0
@@ -91,6 +97,7 @@ def robosuite(steps: int, episode: int) -> float:
     return float(json.loads(proc.stdout.strip().splitlines()[-1])["steps_per_s"])
 
 
+@functools.cache
 def _controller_at(rev: str):  # noqa: ANN202  (the OSCController class of that revision)
     """mjteleop/osc/ of git revision ``rev``, imported under another package name beside today's."""
     root = Path(__file__).resolve().parent.parent
@@ -207,8 +214,13 @@ def main() -> None:
     print_table("OSC per physics substep (Lift, best of 15 passes)", substep_costs(args.against))
     print()
     rates: dict[str, list[float]] = {"osc": [], "robosuite": [], "ik": []}
+    then = _controller_at(args.against) if args.against else None
+    if then is not None:
+        rates["then"] = []
     for _ in range(args.rounds):
         rates["osc"].append(ours("osc", args.steps, args.episode))
+        if then is not None:
+            rates["then"].append(ours("osc", args.steps, args.episode, then))
         rates["robosuite"].append(robosuite(args.steps, args.episode))
         rates["ik"].append(ours("ik", args.steps, args.episode))
     median = {name: statistics.median(values) for name, values in rates.items()}
@@ -219,6 +231,9 @@ def main() -> None:
         ("ratio mjteleop osc / robosuite", f"{median['osc'] / median['robosuite']:.2f}x", ""),
         ("mjteleop lift, controller ik (reference)", f"{median['ik']:.0f} steps/s", f"rounds {spread['ik']}"),
     ]
+    if then is not None:
+        rows.insert(1, (f"mjteleop lift, controller osc at {args.against}", f"{median['then']:.0f} steps/s",
+                        f"rounds {spread['then']}"))
     print_table("OSC-mode Lift, control steps per second", rows)
     print(f"({args.steps} timed steps x {args.rounds} rounds per simulator, observations every step, 25 physics substeps each)")
 

@@ -264,3 +264,43 @@ def test_a_file_in_robosuite_s_layout_replays_its_actions_with_the_osc_controlle
     assert main(["replay", str(foreign), "--mode", "actions", "--render", "none"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--mode actions --controller osc" in err
+
+
+def _robosuite_opspace(mass, jac):
+    """robosuite 1.5.2's control_utils.opspace_matrices and nullspace_torques as it writes them (pinv each, N formed)."""
+    mass_inv = np.linalg.inv(mass)
+    lam = [np.linalg.pinv(j @ mass_inv @ j.T, rcond=1e-15) for j in (jac, jac[:3], jac[3:])]
+    nullspace = np.eye(jac.shape[1]) - (mass_inv @ jac.T @ lam[0]) @ jac
+    return lam, nullspace
+
+
+def test_task_inertias_and_null_space_equal_robosuite_s_pinv_formulas_on_arm_states():
+    """The batched inverse on the states of a scripted Lift episode, robosuite's pinv where the matrix is singular."""
+    from mjteleop.osc.opspace import nullspace_torques, pinv, task_inertias
+
+    env = TeleopEnv("lift", controller="osc")
+    obs = env.reset(2)
+    expert = ScriptedExpert("lift", seed=2)
+    expert.reset()
+    action, worst, worst_null = np.zeros(7), 0.0, 0.0
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        env.command_action(expert.read(obs), action)
+        obs = env.step(action)
+        mass, jac = env.osc.mass.copy(), env.osc.jac_full.copy()
+        ours = task_inertias(jac @ np.linalg.inv(mass), jac)
+        theirs, nullspace = _robosuite_opspace(mass, jac)
+        worst = max(worst, max(np.abs(a - b).max() / np.abs(b).max() for a, b in zip(ours, theirs)))
+        q0, q, qd = rng.normal(size=7), rng.normal(size=7), rng.normal(size=7)
+        null = nullspace_torques(mass, jac @ np.linalg.inv(mass), jac, ours[0], q0, q, qd, 10.0)
+        expected = nullspace.T @ (mass @ (10.0 * (q0 - q) - 2 * np.sqrt(10.0) * qd))
+        worst_null = max(worst_null, np.abs(null - expected).max() / np.abs(expected).max())
+    print(f"60 Lift states: task inertias within {worst:.2g}, null-space torques within {worst_null:.2g} (relative)")
+    assert worst < 1e-12 and worst_null < 1e-12
+    singular = jac.copy()
+    singular[5] = singular[4]  # two equal rows: J M^-1 J^T is singular, its rotation block too
+    got = task_inertias(singular @ np.linalg.inv(mass), singular)
+    task = singular @ np.linalg.inv(mass) @ singular.T
+    for a, b in zip(got, (pinv(task), pinv(task[:3, :3]), pinv(task[3:, 3:]))):
+        assert np.array_equal(a, b)  # robosuite's pinv, as it is
+    assert np.isfinite(got[0]).all()

@@ -8,13 +8,8 @@ blocks. These matrices are symmetric positive definite and, on the Panda away fr
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 from numpy.linalg import _umath_linalg  # the gufunc np.linalg.inv calls, there since numpy 1.8
-
-# A singular matrix gives nan from the gufunc (np.linalg.inv raises instead); task_inertias then falls back to pinv.
-warnings.filterwarnings("ignore", "invalid value encountered in inv", RuntimeWarning, __name__)
 
 WELL_CONDITIONED = 1e5  # max |a_ij| max |inv(a)_ij| up to which pinv is taken as inv (1-norm condition <= 36 times it)
 
@@ -29,7 +24,8 @@ def pinv(a: np.ndarray) -> np.ndarray:
 
 
 def inv(a: np.ndarray) -> np.ndarray:
-    """np.linalg.inv of float64 matrices without its per-call checks (a quarter of its cost on 7 x 7); nan where singular."""
+    """np.linalg.inv of float64 matrices without its per-call checks (a quarter of its cost on 7 x 7); nan where
+    singular (with numpy's "invalid value" warning)."""
     return _umath_linalg.inv(a, signature="d->d")
 
 
@@ -45,7 +41,8 @@ def task_inertias(jac_mass_inv: np.ndarray, jac: np.ndarray) -> tuple[np.ndarray
     stack[0] = task
     stack[1, :3, :3] = task[:3, :3]
     stack[1, 3:, 3:] = task[3:, 3:]
-    inverses = inv(stack)
+    with np.errstate(invalid="ignore"):  # a singular matrix: nan (np.linalg.inv would raise)
+        inverses = inv(stack)
     # largest entry of the matrices times that of their inverses (nan if singular): at least each one's 1-norm
     # condition / 36 (6 x 6)
     if np.abs(stack).max() * np.abs(inverses).max() <= WELL_CONDITIONED:

@@ -44,6 +44,8 @@ class LatencyMeter:
         self.to_frame: deque[float] = deque(maxlen=window)
         self.samples: list[LatencySample] | None = [] if keep else None
         self._pending: LatencySample | None = None
+        self._summary: tuple[float, float] | None = None
+        self._fresh = True  # the summary is of the samples there are
 
     def stepped(self, stamp: float, now: float) -> None:
         """A control step acting on a command stamped ``stamp`` (0.0: no new input) begins at ``now``."""
@@ -52,6 +54,7 @@ class LatencyMeter:
         sample = LatencySample(stamp, now)
         self.to_ctrl.append(now - stamp)
         self._pending = sample
+        self._fresh = False
         if self.samples is not None:
             self.samples.append(sample)
 
@@ -61,8 +64,11 @@ class LatencyMeter:
         if sample is not None:
             sample.frame = now
             self.to_frame.append(now - sample.stamp)
+            self._fresh = False
 
     def summary(self) -> tuple[float, float] | None:
         """(p50, p95) in seconds of input to frame, or of input to ctrl without a display; None before any input."""
-        times = self.to_frame or self.to_ctrl
-        return percentiles(times) if times else None
+        if not self._fresh:
+            times = self.to_frame or self.to_ctrl
+            self._summary, self._fresh = percentiles(times), True
+        return self._summary

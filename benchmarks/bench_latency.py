@@ -11,9 +11,10 @@ controller, the bundled Panda) in a child process on its own Xvfb, driven by
 The injecting thread notes the time of each input just before it makes it (the ground truth);
 the session's :class:`~mjteleop.latency.LatencyMeter` notes when the device had it (the
 ``Command.stamp`` the HUD measures from), when the control step that writes ``data.ctrl`` for it
-began (its first write follows the IK solve), and with ``--render native`` when ``render`` handed the
+began, and with ``--render native`` when ``render`` handed the
 frame to the MuJoCo viewer (the viewer then draws it with its next frame; its frame rate here is printed
-too, as ``benchmarks/bench_viewer.py`` counts it). Run: ``python benchmarks/bench_latency.py``.
+too, as ``benchmarks/bench_viewer.py`` counts it). The benchmark also notes when each IK solve
+returns: the controller writes ``data.ctrl`` right after it, so that is the first write. Run: ``python benchmarks/bench_latency.py``.
 """
 
 from __future__ import annotations
@@ -85,6 +86,13 @@ CHILD = textwrap.dedent("""
         reads.append(time.perf_counter())
         return command
     device.read = timed_read
+    solved = []
+    solve = env.ik.step
+    def timed_solve(*args):  # the IK's end: the controller writes data.ctrl right after it (the gripper's, then the arm's)
+        targets = solve(*args)
+        solved.append(time.perf_counter())
+        return targets
+    env.ik.step = timed_solve
 
     def inject():
         rng = random.Random(seed)
@@ -118,7 +126,9 @@ CHILD = textwrap.dedent("""
         match = next((s for s in samples if t <= s.stamp < end), None)
         if match is not None:
             last_read = max(r for r in reads if r <= match.ctrl)
-            rows.append((match.stamp - t, match.ctrl - t, match.frame - t, match.ctrl - last_read, match.frame - match.ctrl))
+            first_write = min(w for w in solved if w >= match.ctrl)
+            rows.append((match.stamp - t, match.ctrl - t, match.frame - t, match.ctrl - last_read, match.frame - match.ctrl,
+                         first_write - t))
     print(json.dumps({"rows": rows, "inputs": len(made), "fps": fps, "hud": session.status.latency}))
 """)
 
@@ -163,11 +173,12 @@ def main() -> None:
                 result = json.loads(proc.stdout.strip().splitlines()[-1])
                 got = result["rows"]
                 label = f"{device}, render {render}"
-                seen, ctrl, frame, read_gap, drawn = (list(col) for col in zip(*got))
+                seen, ctrl, frame, read_gap, drawn, written = (list(col) for col in zip(*got))
                 rows.append((f"{label}: inputs timed", f"{len(got)} / {result['inputs']}"))
                 rows.append((f"{label}: input -> device has it", ms(seen), "ms p50 / p95"))
                 rows.append((f"{label}: input -> ctrl (control step)", ms(ctrl), "ms p50 / p95"))
                 rows.append((f"{label}:   of which device read -> step", ms(read_gap), "ms p50 / p95"))
+                rows.append((f"{label}: input -> first data.ctrl write", ms(written), "ms p50 / p95 (after the IK)"))
                 if render == "native":
                     rows.append((f"{label}: input -> frame to viewer", ms(frame), "ms p50 / p95"))
                     rows.append((f"{label}:   of which step -> frame", ms(drawn), "ms p50 / p95 (IK, physics, render)"))

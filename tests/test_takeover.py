@@ -179,7 +179,7 @@ def test_a_gripper_toggle_alone_takes_over_and_flips_what_the_policy_had_the_gri
     env = TeleopEnv("lift")
     obs = env.reset(0)
     device.reset()
-    grippers, drivers = [], []
+    grippers, drivers, stamped = [], [], []
     try:
         for step in range(10):
             if step == 4:
@@ -187,8 +187,10 @@ def test_a_gripper_toggle_alone_takes_over_and_flips_what_the_policy_had_the_gri
             command = device.read(obs)
             grippers.append(command.gripper)
             drivers.append(device.intervening)
+            stamped.append(command.stamp > 0.0)
             obs = env.step(np.r_[command.twist, command.gripper])
     finally:
         device.close()
     assert drivers == [False] * 4 + [True] * 4 + [False] * 2  # the toggle step, then 3 quiet grace steps
     assert grippers == [1.0] * 4 + [-1.0] * 4 + [1.0] * 2
+    assert stamped == [False] * 4 + [True] + [False] * 5  # the person's input carries its time (the latency's start)

@@ -28,6 +28,13 @@ def _full_inertia(model: mujoco.MjModel, data: mujoco.MjData, out: np.ndarray) -
         mujoco.mj_fullM(model, data, out)
 
 
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """Consecutive indices as a slice (views instead of gathered copies), others as they are."""
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices
+
+
 # robosuite's Panda init_qpos (models/robots/manipulators/panda_robot.py): the null-space target of its playback.
 PANDA_INIT_QPOS = (0.0, np.pi / 16.0, 0.0, -np.pi / 2.0 - np.pi / 3.0, 0.0, np.pi - 0.2, np.pi / 4)
 PANDA_GRIPPER_SIGNS = (-1.0, 1.0)  # robosuite's PandaGripper.format_action: finger 1 closes down, finger 2 up
@@ -108,8 +115,7 @@ class OSCController:
         self.qpos_index = self.arm.qpos_adr
         self.qvel_index = self.arm.dof_adr
         self.actuators = self.arm.actuator_ids
-        ids = self.actuators
-        self._ctrl = slice(ids[0], ids[-1] + 1) if np.array_equal(ids, np.arange(ids[0], ids[-1] + 1)) else ids
+        self._ctrl = _as_slice(self.actuators)
         self.ctrl_low = model.actuator_ctrlrange[self.actuators, 0].copy()
         self.ctrl_high = model.actuator_ctrlrange[self.actuators, 1].copy()
         self.gripper = GripperRamp(model, gripper_ids, config)
@@ -126,10 +132,7 @@ class OSCController:
         nv = model.nv
         self._jac, self._base_jac = np.zeros((6, nv)), np.zeros((6, nv))  # grip site's, base site's: position rows, rotation rows
         self._full_mass = np.zeros((nv, nv))
-        dofs, qpos = self.qvel_index, self.qpos_index
-        # the arm's dofs as a slice when they are consecutive (views instead of gathered copies), else their indices
-        self._dofs = slice(dofs[0], dofs[-1] + 1) if np.array_equal(dofs, np.arange(dofs[0], dofs[-1] + 1)) else dofs
-        self._qpos = slice(qpos[0], qpos[-1] + 1) if np.array_equal(qpos, np.arange(qpos[0], qpos[-1] + 1)) else qpos
+        self._dofs, self._qpos = _as_slice(self.qvel_index), _as_slice(self.qpos_index)
         self.goal_pos = np.zeros(3)  # in the origin frame
         self.goal_ori = np.eye(3)
         self.torques = np.zeros(self.arm.dof)  # the last unclipped arm torques

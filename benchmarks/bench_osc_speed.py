@@ -117,7 +117,8 @@ def _controller_at(rev: str):  # noqa: ANN202  (the OSCController class of that 
 
 
 def substep_costs(against: str | None, repeats: int = 15) -> list[tuple[str, ...]]:
-    """us per physics substep by part (best of ``repeats`` passes over 100 states of a Lift episode)."""
+    """us per physics substep by part (best of ``repeats`` passes over 100 states of a Lift episode; the whole
+    substep and physics alone as whole control steps from every fourth state, best of 5)."""
     env = TeleopEnv("lift", controller="osc")
     model, data, osc = env.model, env.data, env.osc
     env.reset(0)
@@ -129,29 +130,28 @@ def substep_costs(against: str | None, repeats: int = 15) -> list[tuple[str, ...
         states.append(state)
         env.step(action(t))
     scratch = mujoco.MjData(model)
-    gripper = osc.gripper.ctrl()
+    substeps = osc.substeps
 
-    def each(work) -> float:  # best mean us over the states
+    def each(work, per: int = 1) -> float:  # best mean us per substep over the states (a control step: per = 25)
+        chosen = states if per == 1 else states[::4]
         best = np.inf
-        for _ in range(repeats):
+        for _ in range(repeats if per == 1 else 5):
             start = time.perf_counter()
-            for state in states:
+            for state in chosen:
                 mujoco.mj_setState(model, scratch, state, kind)
                 work()
-            best = min(best, (time.perf_counter() - start) / len(states))
+            best = min(best, (time.perf_counter() - start) / len(chosen) / per)
         return best * 1e6
 
-    def physics() -> None:
-        mujoco.mj_step1(model, scratch)
-        mujoco.mj_step2(model, scratch)
+    def physics() -> None:  # one control step of bare physics
+        for _ in range(substeps):
+            mujoco.mj_step1(model, scratch)
+            mujoco.mj_step2(model, scratch)
 
     def controller(c):  # noqa: ANN001, ANN202
-        def substep() -> None:
-            mujoco.mj_step1(model, scratch)
-            c._read(scratch)
-            c._write(scratch, c._compute(), gripper) if c is osc else c._write(scratch, c._compute())
-            mujoco.mj_step2(model, scratch)
-        return substep
+        def control_step() -> None:
+            c.step(scratch, action(7))
+        return control_step
 
     then = None
     if against:
@@ -180,14 +180,14 @@ def substep_costs(against: str | None, repeats: int = 15) -> list[tuple[str, ...
         step1_read()
         osc._compute()
 
-    parts = {"mj_step1": step1, "mj_step1 + mj_step2": physics, "+ read": step1_read, "+ torques": step1_read_compute,
-             "today": controller(osc)}
+    parts = {"mj_step1": (step1, 1), "mj_step1 + mj_step2": (physics, substeps), "+ read": (step1_read, 1),
+             "+ torques": (step1_read_compute, 1), "today": (controller(osc), substeps)}
     if then is not None:
-        parts["then"] = controller(then)
+        parts["then"] = (controller(then), substeps)
     costs: dict[str, list[float]] = {name: [] for name in parts}
     for _ in range(3):  # interleaved rounds
-        for name, work in parts.items():
-            costs[name].append(each(work))
+        for name, (work, per) in parts.items():
+            costs[name].append(each(work, per))
     best = {name: min(v) for name, v in costs.items()}
     rows = [
         ("physics: mj_step1 + mj_step2", f"{best['mj_step1 + mj_step2']:.1f} us"),
@@ -211,7 +211,7 @@ def main() -> None:
     parser.add_argument("--against", help="git revision whose mjteleop/osc/ to time beside today's")
     args = parser.parse_args()
     print(f"load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} (2 cores, shared)")
-    print_table("OSC per physics substep (Lift, best of 15 passes)", substep_costs(args.against))
+    print_table("OSC per physics substep (Lift)", substep_costs(args.against))
     print()
     rates: dict[str, list[float]] = {"osc": [], "robosuite": [], "ik": []}
     then = _controller_at(args.against) if args.against else None

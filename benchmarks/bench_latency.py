@@ -33,10 +33,11 @@ from table import print_table  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 
 CHILD = textwrap.dedent("""
-    import io, json, os, random, sys, threading, time
-    import numpy as np
+    import io, json, os, random, sys, tempfile, threading, time
     sys.path.insert(0, os.path.join(sys.argv[1], "tests"))
-    device_name, render, inputs, seed = sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5])
+    device_name, render, inputs, seed, cameras = sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5]), sys.argv[6]
+    if cameras:
+        os.environ["MUJOCO_GL"] = "egl"  # the recorder's cameras render offscreen, as the command line sets it
     from mjteleop.env import TeleopEnv
     from mjteleop.latency import LatencyMeter
     from mjteleop.session import Session
@@ -77,7 +78,12 @@ CHILD = textwrap.dedent("""
     if render == "native":
         from mjteleop.display.native import NativeViewer
         display = NativeViewer(env, device)
-    session = Session(env, device, max_fr=20, display=display, log=io.StringIO(), rumble=False)
+    recorder = None
+    if cameras:
+        from mjteleop.data.recorder import HDF5Recorder
+        recorder = HDF5Recorder(os.path.join(tempfile.mkdtemp(), "demo.hdf5"), env, device=device_name,
+                                keep_failed=True, cameras=cameras.split(","))
+    session = Session(env, device, max_fr=20, recorder=recorder, display=display, log=io.StringIO(), rumble=False)
     session.latency = LatencyMeter(keep=True)
     made, reads = [], []
     read = device.read
@@ -109,6 +115,8 @@ CHILD = textwrap.dedent("""
     thread.start()
     session.run(1, seed=0)
     thread.join(timeout=10)
+    if recorder is not None:
+        recorder.close()
     fps = None
     if display is not None:
         display.texts.close()
@@ -156,6 +164,7 @@ def main() -> None:
     parser.add_argument("--inputs", type=int, default=60, help="input changes per run (half of them presses)")
     parser.add_argument("--devices", default="xbox,keyboard")
     parser.add_argument("--renders", default="none,native")
+    parser.add_argument("--cameras", default="", help="record these cameras too, e.g. agentview,robot0_eye_in_hand")
     args = parser.parse_args()
     server, name = start_xvfb()
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "WAYLAND_DISPLAY")}
@@ -165,14 +174,15 @@ def main() -> None:
     try:
         for device in args.devices.split(","):
             for render in args.renders.split(","):
-                proc = subprocess.run([sys.executable, "-c", CHILD, str(ROOT), device, render, str(args.inputs), "0"],
+                proc = subprocess.run([sys.executable, "-c", CHILD, str(ROOT), device, render, str(args.inputs), "0",
+                                       args.cameras],
                                       env=env, capture_output=True, text=True, timeout=600)
                 if proc.returncode != 0:
                     print(proc.stderr, file=sys.stderr)
                     continue
                 result = json.loads(proc.stdout.strip().splitlines()[-1])
                 got = result["rows"]
-                label = f"{device}, render {render}"
+                label = f"{device}, render {render}" + (f", recording {args.cameras}" if args.cameras else "")
                 seen, ctrl, frame, read_gap, drawn, written = (list(col) for col in zip(*got))
                 rows.append((f"{label}: inputs timed", f"{len(got)} / {result['inputs']}"))
                 rows.append((f"{label}: input -> device has it", ms(seen), "ms p50 / p95"))

@@ -162,6 +162,7 @@ class Session:
         held, ended_by, late_steps, review, note_time = 0, "horizon", 0, "", 0.0
         while True:
             tick = time.perf_counter()
+            observe = False  # the recorder takes this step's observation once the display has the frame
             rewinder.capture(held)
             if env.steps >= env.task.horizon or held > STEPS_AFTER_SUCCESS:
                 ended_by = "success" if held > STEPS_AFTER_SUCCESS else "horizon"
@@ -197,8 +198,7 @@ class Session:
                     self.recorder.record(action)
                 latency.stepped(command.stamp, time.perf_counter())
                 obs = env.step(action)
-                if self.recorder is not None:
-                    self.recorder.observe()
+                observe = self.recorder is not None
                 status.step = env.steps
                 held = held + 1 if env.success() else 0  # like robosuite: success must hold, not blink
                 status.success = held > 0
@@ -206,12 +206,16 @@ class Session:
                     device.feedback(sensor.sense(status.success))
             if status.note and time.monotonic() - note_time > NOTE_SECONDS:
                 status.note = ""
+            shown = True
             if self.display is not None:
-                if not self.display.render(status):
-                    self.quit, ended_by = True, "quit"
-                    break
-                if self._live:
+                shown = self.display.render(status)  # before the recorder, which may render its cameras
+                if shown and self._live:
                     latency.drawn(time.perf_counter())
+            if observe:
+                self.recorder.observe()
+            if not shown:
+                self.quit, ended_by = True, "quit"
+                break
             status.latency = latency.summary()
             work = time.perf_counter() - tick
             status.loop_time = work if status.loop_time == 0.0 else status.loop_time + 0.1 * (work - status.loop_time)

@@ -122,3 +122,53 @@ def test_session_times_each_stick_move_to_its_control_step_and_frame(xbox):
     assert numbers and all(p50 <= p95 for p50, p95 in numbers)
     frames = np.array([s.frame - s.stamp for s in samples])
     assert numbers[-1] == tuple(round(v * 1e3) for v in np.percentile(frames, (50, 95)))  # the last line: all 8 moves
+
+
+class LoggedRecorder:
+    """The real HDF5 recorder, each call noted in a log the display writes to as well."""
+
+    def __init__(self, recorder, log: list[str]) -> None:
+        self.recorder, self.log = recorder, log
+
+    def __getattr__(self, name):
+        method = getattr(self.recorder, name)
+
+        def logged(*args, **kwargs):
+            self.log.append(name)
+            return method(*args, **kwargs)
+        return logged
+
+
+class LoggedDisplay:
+    live = True
+
+    def __init__(self, log: list[str]) -> None:
+        self.log = log
+
+    def render(self, status: LoopStatus) -> bool:
+        self.log.append("render")
+        return True
+
+
+def test_the_display_has_the_frame_before_the_recorder_renders_its_cameras(tmp_path):
+    """Recording cameras costs ~15 ms a step: the frame goes out first, and the file is still the one recorded."""
+    from mjteleop.data.recorder import HDF5Recorder
+    from mjteleop.data.replay import Replayer
+
+    env = TeleopEnv("lift")
+    log: list[str] = []
+    recorder = HDF5Recorder(tmp_path / "demo.hdf5", env, device="scripted", cameras=["agentview"])
+    session = Session(env, ScriptedExpert("lift", seed=1), max_fr=0, recorder=LoggedRecorder(recorder, log),
+                      display=LoggedDisplay(log))
+    (result,) = session.run(1, seed=1)
+    recorder.close()
+    steps = [entry for entry in log if entry in ("record", "render", "observe")]
+    assert result.success and steps[:6] == ["record", "render", "observe"] * 2
+    assert steps.count("observe") == steps.count("record") == result.steps  # every step observed, after its frame
+    replayer = Replayer(tmp_path / "demo.hdf5", mode="actions")
+    try:
+        (replayed,) = replayer.run(log=None)
+    finally:
+        replayer.close()
+    print(f"{result.steps} steps recorded with a camera, frame first; replay divergence {replayed.divergence:g}")
+    assert replayed.steps == result.steps and replayed.divergence == 0.0

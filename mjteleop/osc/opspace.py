@@ -9,7 +9,6 @@ blocks. These matrices are symmetric positive definite and, on the Panda away fr
 from __future__ import annotations
 
 import numpy as np
-from numpy.linalg import _umath_linalg  # the gufunc np.linalg.inv calls, there since numpy 1.8
 
 WELL_CONDITIONED = 1e5  # max |a_ij| max |inv(a)_ij| up to which pinv is taken as inv (1-norm condition <= 36 times it)
 
@@ -24,9 +23,8 @@ def pinv(a: np.ndarray) -> np.ndarray:
 
 
 def inv(a: np.ndarray) -> np.ndarray:
-    """np.linalg.inv of float64 matrices without its per-call checks (a quarter of its cost on 7 x 7); nan where
-    singular (with numpy's "invalid value" warning)."""
-    return _umath_linalg.inv(a, signature="d->d")
+    """The inverse of each matrix in ``a`` (one batched LAPACK call); LinAlgError where one is singular."""
+    return np.linalg.inv(a)
 
 
 def task_inertias(jac_mass_inv: np.ndarray, jac: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -41,11 +39,12 @@ def task_inertias(jac_mass_inv: np.ndarray, jac: np.ndarray) -> tuple[np.ndarray
     stack[0] = task
     stack[1, :3, :3] = task[:3, :3]
     stack[1, 3:, 3:] = task[3:, 3:]
-    with np.errstate(invalid="ignore"):  # a singular matrix: nan (np.linalg.inv would raise)
+    try:
         inverses = inv(stack)
-    # largest entry of the matrices times that of their inverses (nan if singular): at least each one's 1-norm
-    # condition / 36 (6 x 6)
-    if np.abs(stack).max() * np.abs(inverses).max() <= WELL_CONDITIONED:
+    except np.linalg.LinAlgError:  # exactly singular: robosuite's pinv below
+        inverses = None
+    # largest entry of the matrices times that of their inverses: at least each one's 1-norm condition / 36 (6 x 6)
+    if inverses is not None and np.abs(stack).max() * np.abs(inverses).max() <= WELL_CONDITIONED:
         return inverses[0], inverses[1, :3, :3], inverses[1, 3:, 3:]
     return pinv(task), pinv(task[:3, :3]), pinv(task[3:, 3:])
 

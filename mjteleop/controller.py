@@ -135,8 +135,8 @@ class TeleopController:
                                      f"cost {ik_settings.orientation_cost:g})")
         else:
             self.orientation_mode = "full pose"
-        ik_model = kinematic_model(spec, joint_names) if spec is not None else model
         hand = hand_geoms(model, self.arm) if obstacle_geoms else []
+        ik_model = kinematic_model(spec, joint_names, [*hand, *obstacle_geoms], [site] if site else []) if spec is not None else model
         self.ik = TeleopIK(
             model,
             self.arm,

@@ -6,19 +6,95 @@ from collections.abc import Iterable
 
 import mujoco
 
+# Elements the IK never reads: no dynamics, no rendering.
+_UNUSED = ("actuators", "sensors", "tendons", "equalities", "keys", "excludes", "pairs", "cameras", "lights")
 
-def kinematic_model(spec: mujoco.MjSpec, keep_joints: Iterable[str]) -> mujoco.MjModel:
+
+def kinematic_model(
+    spec: mujoco.MjSpec,
+    keep_joints: Iterable[str],
+    geoms: Iterable[str] | None = None,
+    sites: Iterable[str] | None = None,
+) -> mujoco.MjModel:
     """Compile ``spec`` with every joint but ``keep_joints`` welded and no actuation.
 
     The IK's quadratic program then has one variable per arm joint instead of one per scene
     dof (free cubes add six each), which makes each solve cheaper without changing its result.
+    With ``geoms`` (the collision limit's geoms) and ``sites`` (the end-effector frame), every
+    other geom and site goes too, and so does every body that then carries nothing the IK
+    reads and no mass: visual meshes, placeholders, the cubes. What stays keeps its name and
+    pose, and the arm's kinematics, Jacobians and geom distances are the same floats as on
+    the whole scene (mass decides the frame MuJoCo's Jacobians are taken in, so the masses
+    of the arm's tree stay; a body whose inertia comes from its geoms keeps its geoms).
     """
     keep = set(keep_joints)
     reduced = spec.copy()
-    for kind in ("actuators", "sensors", "tendons", "equalities", "keys", "excludes", "pairs"):
+    for kind in _UNUSED:
         for element in list(getattr(reduced, kind)):
             reduced.delete(element)
     for joint in list(reduced.joints):
         if joint.name not in keep:
             reduced.delete(joint)
+    if geoms is not None or sites is not None:
+        _prune(reduced, None if geoms is None else set(geoms), None if sites is None else set(sites))
     return reduced.compile()
+
+
+def _prune(spec: mujoco.MjSpec, geoms: set[str] | None, sites: set[str] | None) -> None:
+    """Delete the geoms and sites not named (None keeps all of a kind), then the bodies and
+    assets left unused."""
+    inferred = _inertia_from_geoms(spec)
+    if sites is not None:
+        for site in list(spec.sites):
+            if site.name not in sites:
+                spec.delete(site)
+    if geoms is not None:
+        for geom in list(spec.geoms):
+            if geom.name not in geoms and not (geom.parent.name in inferred and _counts_for_inertia(spec, geom)):
+                spec.delete(geom)
+    arm_trees = {_top(body).name for body in spec.bodies if body.joints}
+    for body in reversed(list(spec.bodies)[1:]):  # children before parents
+        if body.geoms or body.sites or body.joints or body.bodies:
+            continue
+        if _top(body).name in arm_trees and body.explicitinertial and body.mass > 0:
+            continue  # the masses of the arm's tree set the point MuJoCo's Jacobians are taken about
+        spec.delete(body)
+    _prune_assets(spec)
+
+
+def _top(body: mujoco.MjsBody) -> mujoco.MjsBody:
+    """The top-level body (child of the world) above ``body``."""
+    while body.parent.name != "world":
+        body = body.parent
+    return body
+
+
+def _prune_assets(spec: mujoco.MjSpec) -> None:
+    """Delete the meshes, materials and textures no remaining geom or site uses."""
+    meshes = {geom.meshname for geom in spec.geoms}
+    materials = {element.material for element in [*spec.geoms, *spec.sites]}
+    for mesh in list(spec.meshes):
+        if mesh.name not in meshes:
+            spec.delete(mesh)
+    for material in list(spec.materials):
+        if material.name not in materials:
+            spec.delete(material)
+    textures = {name for material in spec.materials for name in material.textures}
+    for texture in list(spec.textures):
+        if texture.name not in textures:
+            spec.delete(texture)
+
+
+def _inertia_from_geoms(spec: mujoco.MjSpec) -> set[str]:
+    """Bodies whose mass the compiler takes from their geoms (their geoms must stay)."""
+    mode = spec.compiler.inertiafromgeom
+    if mode == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE:
+        return set()
+    every = mode == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
+    return {body.name for body in list(spec.bodies)[1:] if every or not body.explicitinertial}
+
+
+def _counts_for_inertia(spec: mujoco.MjSpec, geom: mujoco.MjsGeom) -> bool:
+    """Whether a geom adds mass to its body (its group is in the compiler's inertia group range)."""
+    low, high = spec.compiler.inertiagrouprange
+    return low <= geom.group <= high and (geom.mass > 0 or geom.density > 0 or geom.mass < 0)

@@ -10,6 +10,7 @@ import mink
 import mujoco
 import numpy as np
 
+from mjteleop.ik.qp import InPlaceQP
 from mjteleop.sim.arm import Arm
 
 
@@ -75,8 +76,9 @@ class DifferentialIK:
             )
         self.tasks = [self.frame_task, self.posture_task]
         self.failures = 0
-        self._target = mink.SE3.identity()
-        self._lower: np.ndarray | None = None
+        self.frame_task.set_target(mink.SE3.identity())  # solve() writes each target into it
+        self.qp = InPlaceQP(self.configuration, self.frame_task, self.posture_task, self.limits, dt, settings.damping)
+        self._velocity = np.empty(model.nv)
 
     def reset(self, q: np.ndarray) -> None:
         """Restart from the measured arm joint positions."""
@@ -88,25 +90,35 @@ class DifferentialIK:
     def solve(self, position: np.ndarray, quat: np.ndarray) -> np.ndarray:
         """One QP toward the world-frame target; returns the new arm joint targets.
 
-        A QP without a solution (mink's NoSolutionFound case) or a non-finite one keeps the
-        previous targets and counts a failure instead of raising into the control loop.
+        mink's tasks and limits define the QP and :class:`~mjteleop.ik.qp.InPlaceQP` builds
+        exactly ``mink.build_ik``'s (H, c, G, h) in arrays it reuses; daqp (qpsolvers' daqp
+        backend, called directly) solves it. A QP without a solution (mink's NoSolutionFound
+        case) or a non-finite one keeps the previous targets and counts a failure instead of
+        raising into the control loop.
         """
-        wxyz_xyz = self._target.wxyz_xyz
+        wxyz_xyz = self.frame_task.transform_target_to_world.wxyz_xyz
         wxyz_xyz[:4] = quat
         wxyz_xyz[4:] = position
-        self.frame_task.set_target(self._target)
-        # mink builds the QP; daqp (qpsolvers' daqp backend, called directly) solves it, which
-        # halves the per-step overhead of mink.solve_ik without changing the problem.
-        problem = mink.build_ik(self.configuration, self.tasks, self.dt, self.settings.damping, self.limits)
-        if problem.G is None:
-            delta, exitflag = np.linalg.solve(problem.P, -problem.q), 1
+        H, c, G, h = self.qp.build()
+        if h.size == 0:
+            delta, exitflag = np.linalg.solve(H, -c), 1
         else:
-            delta, _, exitflag, _ = daqp.solve(problem.P, problem.q, problem.G, problem.h, self._lower_bound(problem.h.size))
-        if exitflag < 1 or not np.all(np.isfinite(delta)):
+            delta, _, exitflag, _ = daqp.solve(H, c, G, h, self.qp.lower)
+        if exitflag < 1 or not np.isfinite(delta).all():
             self.failures += 1
             return self.joint_targets
-        self.configuration.integrate_inplace(delta / self.dt, self.dt)
+        # Configuration.integrate_inplace's arithmetic, then only the kinematics the next QP reads.
+        model, data = self.model, self.configuration.data
+        np.divide(delta, self.dt, out=self._velocity)
+        mujoco.mj_integratePos(model, data.qpos, self._velocity, self.dt)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
         return self.joint_targets
+
+    def mink_problem(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+        """(H, c, G, h) of ``mink.build_ik`` at the current configuration and target: the reference."""
+        problem = mink.build_ik(self.configuration, self.tasks, self.dt, self.settings.damping, self.limits)
+        return problem.P, problem.q, problem.G, problem.h
 
     def snapshot(self) -> tuple[np.ndarray, int]:
         """The IK configuration (its last joint targets) and failure count, for rewind."""
@@ -117,13 +129,7 @@ class DifferentialIK:
         q, self.failures = state
         self.configuration.update(q)
 
-    def _lower_bound(self, rows: int) -> np.ndarray:
-        """mink's inequalities are one-sided (G dq <= h); daqp wants a lower bound too."""
-        if self._lower is None or self._lower.size != rows:
-            self._lower = np.full(rows, -1e30)
-        return self._lower
-
     @property
     def joint_targets(self) -> np.ndarray:
-        """The arm's joint targets (a view into the IK configuration)."""
-        return self.configuration.q[self.arm.qpos_adr]
+        """The arm's joint targets (a copy of the IK configuration's)."""
+        return self.configuration.data.qpos[self.arm.qpos_adr]

@@ -1,23 +1,23 @@
 """mink's IK quadratic program built in place: the floats of ``mink.build_ik``, without its allocations.
 
 ``mink.build_ik`` allocates and stacks every block of the QP on every call (a new Jacobian,
-identity, projection stack and bound vector per task and limit) and recomputes the parts that
-never change: the posture task's Jacobian, the velocity limit, the configuration limit's
-projections. On a 7-dof arm those numpy calls, not the arithmetic, are its cost. This builds
-the same objective and inequalities into arrays allocated once, with mink's own operations in
-mink's own order, so (H, c, G, h) are bitwise the ones ``build_ik`` returns (``tests/test_core_ik.py``
-checks it); the geom distances skip pairs that a bounding sphere proves out of range.
+identity, projection stack and bound vector per task and limit, zeroed collision rows) and
+recomputes the parts that never change: the posture task's Jacobian, the velocity limit, the
+configuration limit's projections. On a 7-dof arm those numpy calls, not the arithmetic, are
+its cost (about a microsecond each). This builds the same objective and inequalities into
+arrays allocated once, with the operations mink uses in the order it uses them, so (H, c, G, h)
+compare equal to what ``build_ik`` returns, float for float (``tests/test_core_ik.py`` checks
+it on recorded steps). Where a negation is folded into a product (-(a b) computed as (-a) b,
+exact in IEEE arithmetic) only the sign of an exact zero can differ, which no later operation
+of the solve sees. Geom pairs that a bounding sphere proves out of range skip ``mj_geomDistance``.
 """
 
 from __future__ import annotations
-
-import math
 
 import mink
 import mujoco
 import numpy as np
 from mink import constants as mink_constants
-from mink.limits import collision_avoidance_limit as mink_collision
 from mink.tasks import frame_task as mink_frame_task
 
 _native = mink_frame_task._native  # mink's C Lie-group operations (None with MINK_DISABLE_NATIVE=1)
@@ -25,7 +25,12 @@ _SKIP_MARGIN = 1e-3  # m: a pair is skipped only when its bound is this much bey
 
 
 class InPlaceQP:
-    """The QP of a FrameTask + PostureTask under configuration, velocity and collision limits."""
+    """The QP of a FrameTask + PostureTask under mink limits, as ``mink.build_ik`` assembles it.
+
+    The objective is mink's: the tasks' weighted residuals stacked into W (frame task rows, then
+    posture rows) and e, H = W^T W + (damping + LM terms) I, c = -(e W). This keeps f = -e,
+    so c = f W with one call less. Each limit writes its rows into a fixed block of G and h.
+    """
 
     def __init__(
         self,
@@ -38,21 +43,19 @@ class InPlaceQP:
     ) -> None:
         model, data = configuration.model, configuration.data
         nv = model.nv
-        self.configuration = configuration
-        self.frame_task = frame_task
         self.posture_task = posture_task
         self.damping = damping
         self.H = np.empty((nv, nv))
         self.c = np.empty(nv)
         self._diagonal = np.lib.stride_tricks.as_strided(self.H, shape=(nv,), strides=((nv + 1) * self.H.itemsize,))
-        # Weighted residuals stacked as mink stacks them: the frame task's 6 rows, then the posture's nv.
+        self._shift = np.empty(1)  # damping + LM terms, added to the diagonal (an array: see _ConfigurationRows)
         self._W = np.empty((6 + nv, nv))
-        self._E = np.empty(6 + nv)
+        self._f = np.empty(6 + nv)  # minus mink's stacked weighted errors
         self._W[6:] = posture_task.cost[:, None] * posture_task.compute_jacobian(configuration)  # constant
-        self._frame = _FrameRows(configuration, frame_task, self._W[:6], self._E[:6])
-        self._posture_error = self._E[6:]
+        self._model, self._qpos = model, data.qpos
+        self.frame_rows = _FrameRows(configuration, frame_task, self._W[:6], self._f[:6])
+        self._posture_error = self._f[6:]
         self._posture_free = posture_task._v_ids  # free-joint dofs the posture ignores
-        self._posture_gain = -posture_task.gain
         rows = [_rows(limit, configuration, dt) for limit in limits]
         sizes = [r.size for r in rows]
         self.G = np.zeros((sum(sizes), nv))
@@ -62,35 +65,41 @@ class InPlaceQP:
         for block, size in zip(rows, sizes):
             block.bind(self.G[start : start + size], self.h[start : start + size])
             start += size
-        self._rows = [r for r in rows if not r.constant]
+        self.rows = [r for r in rows if not r.constant]  # the blocks that change with the configuration
 
     def build(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(H, c, G, h) of ``mink.build_ik`` at the configuration's current state (arrays reused)."""
-        mu = self._frame.update()
-        posture = self.posture_task
-        model, data = self.configuration.model, self.configuration.data
-        error = self._posture_error
-        mujoco.mj_differentiatePos(model, error, 1.0, posture.target_q, data.qpos)
-        if self._posture_free is not None:
-            error[self._posture_free] = 0.0
-        np.multiply(self._posture_gain, error, out=error)
-        np.multiply(posture.cost, error, out=error)
-        if posture.lm_damping:
-            mu += posture.lm_damping * float(error @ error)
-        W = self._W
-        np.matmul(W.T, W, out=self.H)
-        np.matmul(self._E, W, out=self.c)
-        np.negative(self.c, out=self.c)
-        self._diagonal += self.damping + mu
-        for block in self._rows:
+        mu = self.frame_rows.update() + self.posture_rows()
+        self.objective(mu)
+        for block in self.rows:
             block.update()
         return self.H, self.c, self.G, self.h
 
+    def posture_rows(self) -> float:
+        """The posture task's weighted error (its Jacobian rows are constant); returns its LM term."""
+        posture = self.posture_task
+        error = self._posture_error
+        mujoco.mj_differentiatePos(self._model, error, 1.0, posture.target_q, self._qpos)  # q - q*
+        if self._posture_free is not None:
+            error[self._posture_free] = 0.0
+        if posture.gain != 1.0:
+            np.multiply(posture.gain, error, out=error)
+        np.multiply(posture.cost, error, out=error)  # mink: cost * (-gain * error); negated
+        return posture.lm_damping * float(np.dot(error, error)) if posture.lm_damping else 0.0
+
+    def objective(self, mu: float) -> None:
+        """H = W^T W + (damping + mu) I and c = -(e W), mink's sums of the task residuals."""
+        W = self._W
+        np.matmul(W.T, W, out=self.H)
+        np.matmul(self._f, W, out=self.c)
+        self._shift[0] = self.damping + mu
+        np.add(self._diagonal, self._shift, out=self._diagonal)
+
 
 class _FrameRows:
-    """The frame task's weighted Jacobian and error rows, as FrameTask.compute_qp_residual makes them."""
+    """The frame task's rows, as FrameTask.compute_qp_residual makes them (error negated)."""
 
-    def __init__(self, configuration: mink.Configuration, task: mink.FrameTask, W: np.ndarray, E: np.ndarray) -> None:
+    def __init__(self, configuration: mink.Configuration, task: mink.FrameTask, W: np.ndarray, f: np.ndarray) -> None:
         if _native is None:
             raise RuntimeError("mjteleop's IK needs mink's native Lie-group operations (MINK_DISABLE_NATIVE is set)")
         model, data = configuration.model, configuration.data
@@ -101,34 +110,33 @@ class _FrameRows:
         self.xpos = getattr(data, mink_constants.FRAME_TO_POS_ATTR[kind])[self.frame_id]
         self.xmat = getattr(data, mink_constants.FRAME_TO_XMAT_ATTR[kind])[self.frame_id]
         self.jac = np.empty((6, model.nv))
+        self.jacp, self.jacr = self.jac[:3], self.jac[3:]
         self.body_jac = np.empty((6, model.nv))
-        self.task_jac = np.empty((6, model.nv))
-        self.jlog = np.empty((6, 6))
-        self.cost_column = task.cost[:, None]
-        self.W, self.E = W, E
+        self.jlog_jac = np.empty((6, model.nv))
+        self.minus_cost_column = -task.cost[:, None]  # the IK's costs are fixed at construction
+        self.W, self.f = W, f
 
     def update(self) -> float:
         """Write the rows; returns the task's Levenberg-Marquardt term."""
         task = self.task
         frame = _native.xmat_xpos_to_wxyz_xyz(self.xmat, self.xpos)
-        self.jac_func(self.model, self.data, self.jac[:3], self.jac[3:], self.frame_id)
+        self.jac_func(self.model, self.data, self.jacp, self.jacr, self.frame_id)
         np.matmul(_native.se3_rotation_adjoint_from_xmat(self.xmat), self.jac, out=self.body_jac)
         target = task.transform_target_to_world.wxyz_xyz
         error = _native.se3_rminus(target, frame)
-        np.negative(_native.se3_jlog(_native.se3_inverse_multiply(target, frame)), out=self.jlog)
-        np.matmul(self.jlog, self.body_jac, out=self.task_jac)
-        E = self.E
-        np.multiply(-task.gain, error, out=E)
-        np.multiply(task.cost, E, out=E)
-        np.multiply(self.cost_column, self.task_jac, out=self.W)
-        return task.lm_damping * float(E @ E)
+        if task.gain != 1.0:
+            np.multiply(task.gain, error, out=error)
+        np.multiply(task.cost, error, out=self.f)  # mink: cost * (-gain * error); negated
+        np.matmul(_native.se3_jlog(_native.se3_inverse_multiply(target, frame)), self.body_jac, out=self.jlog_jac)
+        np.multiply(self.minus_cost_column, self.jlog_jac, out=self.W)  # mink: cost[:, None] * (-jlog @ J)
+        return task.lm_damping * float(np.dot(self.f, self.f))
 
 
 def _rows(limit: mink.Limit, configuration: mink.Configuration, dt: float) -> _Rows:
     """The in-place rows of one of mink's limits."""
     if isinstance(limit, mink.VelocityLimit):
         return _ConstantRows(limit, configuration, dt)
-    if isinstance(limit, mink.ConfigurationLimit) and limit._ball_qposadr.size == 0:
+    if isinstance(limit, mink.ConfigurationLimit) and _ConfigurationRows.supports(limit, configuration.model):
         return _ConfigurationRows(limit, configuration)
     if isinstance(limit, mink.CollisionAvoidanceLimit):
         return _CollisionRows(limit, configuration, dt)
@@ -156,12 +164,14 @@ class _MinkRows(_Rows):
 
     def __init__(self, limit: mink.Limit, configuration: mink.Configuration, dt: float) -> None:
         self.limit, self.configuration, self.dt = limit, configuration, dt
-        super().__init__(limit.compute_qp_inequalities(configuration, dt).h.size)
+        constraint = limit.compute_qp_inequalities(configuration, dt)
+        super().__init__(0 if constraint.inactive else constraint.h.size)
 
     def update(self) -> None:
         G, h = self.limit.compute_qp_inequalities(self.configuration, self.dt)
-        self.G[:] = G
-        self.h[:] = h
+        if self.size:
+            self.G[:] = G
+            self.h[:] = h
 
 
 class _ConstantRows(_MinkRows):
@@ -175,17 +185,35 @@ class _ConstantRows(_MinkRows):
 
 
 class _ConfigurationRows(_Rows):
-    """ConfigurationLimit's rows [P; -P] dq <= [gain (q_max - q); gain (q - q_min)], P constant."""
+    """ConfigurationLimit's rows [P; -P] dq <= gain [q_max - q; q - q_min] (for hinge and slide
+    joints mj_differentiatePos is that difference), P constant.
+
+    The differences are one subtraction of two overlapping views of [q_max | q | q_min].
+    """
 
     def __init__(self, limit: mink.ConfigurationLimit, configuration: mink.Configuration) -> None:
-        self.limit, self.model, self.data = limit, configuration.model, configuration.data
-        indices = limit.indices
-        n = indices.size
-        contiguous = n > 0 and np.array_equal(indices, np.arange(indices[0], indices[0] + n))
-        self.select = slice(int(indices[0]), int(indices[0]) + n) if contiguous else indices
-        self.to_upper = np.empty(self.model.nv)
-        self.from_lower = np.empty(self.model.nv)
+        model = configuration.model
+        self.limit, self.qpos = limit, configuration.data.qpos
+        dofs = limit.indices
+        n = dofs.size
+        self.qpos_adr = model.jnt_qposadr[model.dof_jntid[dofs]] if n else np.zeros(0, dtype=int)
+        self.bounds = np.empty(3 * n)  # q_max | q | q_min at the limited dofs
+        self.bounds[:n] = limit.upper[self.qpos_adr]
+        self.bounds[2 * n :] = limit.lower[self.qpos_adr]
+        self.q = self.bounds[n : 2 * n]
+        self.minuend = self.bounds[: 2 * n].reshape(2, n)  # [q_max; q]
+        self.subtrahend = self.bounds[n:].reshape(2, n)  # [q; q_min]
+        contiguous = n > 0 and np.array_equal(self.qpos_adr, np.arange(self.qpos_adr[0], self.qpos_adr[0] + n))
+        self.arm_qpos = self.qpos[self.qpos_adr[0] : self.qpos_adr[0] + n] if contiguous else None
+        self.gain = np.full(2 * n, limit.gain)  # an array: numpy converts a Python scalar on every call
         super().__init__(2 * n)
+
+    @staticmethod
+    def supports(limit: mink.ConfigurationLimit, model: mujoco.MjModel) -> bool:
+        """Hinge and slide joints only (no ball joint rows)."""
+        hinge_or_slide = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+        kinds = model.jnt_type[model.dof_jntid[limit.indices]].tolist() if limit.indices.size else []
+        return limit._ball_qposadr.size == 0 and all(k in hinge_or_slide for k in kinds)
 
     def bind(self, G: np.ndarray, h: np.ndarray) -> None:
         super().bind(G, h)
@@ -193,65 +221,87 @@ class _ConfigurationRows(_Rows):
         if n:
             G[:n] = self.limit.projection_matrix
             G[n:] = -self.limit.projection_matrix
-        self.upper_h, self.lower_h = h[:n], h[n:]
+        self.differences = h.reshape(2, n)
 
     def update(self) -> None:
         if not self.size:
             return
-        limit, model, qpos = self.limit, self.model, self.data.qpos
-        mujoco.mj_differentiatePos(model, self.to_upper, 1.0, qpos, limit.upper)
-        mujoco.mj_differentiatePos(model, self.from_lower, 1.0, limit.lower, qpos)
-        np.multiply(limit.gain, self.to_upper[self.select], out=self.upper_h)
-        np.multiply(limit.gain, self.from_lower[self.select], out=self.lower_h)
+        if self.arm_qpos is None:
+            np.take(self.qpos, self.qpos_adr, out=self.q)
+        else:
+            np.copyto(self.q, self.arm_qpos)
+        np.subtract(self.minuend, self.subtrahend, out=self.differences)
+        np.multiply(self.gain, self.h, out=self.h)
 
 
 class _CollisionRows(_Rows):
     """CollisionAvoidanceLimit's rows: one per geom pair, zero with h = inf beyond detection range.
 
-    Pairs are grouped by the rigid body (weld) their geoms ride on; a group whose bounding
-    sphere is provably farther than the detection distance from its partner geom skips
-    ``mj_geomDistance``, since mink would leave those rows empty too.
+    A pair within range gets mink's row, sign * normal . (J(to point) - J(from point)), with the
+    sign folded into the normal (from - to instead of to - from) and a static first geom's zero
+    Jacobian not computed. Pairs are grouped by the rigid body (weld) their moving geom rides
+    on; a group whose bounding sphere is provably farther than the detection distance from its
+    partner geom skips ``mj_geomDistance``, as mink would leave those rows empty too.
     """
 
     def __init__(self, limit: mink.CollisionAvoidanceLimit, configuration: mink.Configuration, dt: float) -> None:
-        self.limit, self.model, self.data, self.dt = limit, configuration.model, configuration.data, dt
-        self.pairs = [(int(a), int(b)) for a, b in limit.geom_id_pairs]
+        model = configuration.model
+        self.limit, self.model, self.data, self.dt = limit, model, configuration.data, dt
+        pairs = [(int(a), int(b)) for a, b in limit.geom_id_pairs]
+        self.groups = _pair_groups(model, self.data, pairs, limit.collision_detection_distance + _SKIP_MARGIN)
+        bodies = model.geom_bodyid
+        static = model.body_weldid[bodies] == 0
+        self.pairs = [(a, b, int(bodies[a]), int(bodies[b]), bool(static[a])) for a, b in pairs]
         self.written: list[int] = []
-        self.groups = _pair_groups(self.model, self.data, self.pairs, limit.collision_detection_distance + _SKIP_MARGIN)
-        super().__init__(len(self.pairs))
+        self.fromto = np.empty(6)
+        self.from_point, self.to_point = self.fromto[:3], self.fromto[3:]
+        self.normal = np.empty(3)
+        self.jac1 = np.empty((3, model.nv))
+        self.jac2 = np.empty((3, model.nv))
+        super().__init__(len(pairs))
 
     def bind(self, G: np.ndarray, h: np.ndarray) -> None:
         super().bind(G, h)
         h[:] = np.inf
+        self.G_rows = list(G)  # one view per row
 
     def update(self) -> None:
-        limit, model, data, G, h = self.limit, self.model, self.data, self.G, self.h
-        for row in self.written:
-            G[row] = 0.0
-            h[row] = np.inf
-        self.written.clear()
+        limit, model, data, G_rows, h = self.limit, self.model, self.data, self.G_rows, self.h
         distmax = limit.collision_detection_distance
         min_dist = limit.minimum_distance_from_collisions
-        gain, relaxation = limit.gain, limit.bound_relaxation
-        fromto, normal, jac1, jac2 = limit._fromto, limit._normal, limit._jac1, limit._jac2
+        fromto, normal, jac1, jac2 = self.fromto, self.normal, self.jac1, self.jac2
+        written = []
         for group in self.groups:
             if group.out_of_range():
                 continue
             for row in group.rows:
-                geom1, geom2 = self.pairs[row]
+                geom1, geom2, body1, body2, static1 = self.pairs[row]
                 dist = mujoco.mj_geomDistance(model, data, geom1, geom2, distmax, fromto)
                 if abs(dist - distmax) < 1e-12:
                     continue
-                jacobian_row = mink_collision.compute_contact_normal_jacobian(
-                    model, data, geom1, geom2, fromto, normal, jac1, jac2
-                )
-                if dist > min_dist:
-                    h[row] = (gain * (dist - min_dist) / self.dt) + relaxation
+                mujoco.mj_jac(model, data, jac2, None, self.to_point, body2)
+                if not static1:
+                    mujoco.mj_jac(model, data, jac1, None, self.from_point, body1)
+                    np.subtract(jac2, jac1, out=jac2)
+                # mink: -1 * (normalize(to - from) @ J) for dist >= 0, else +1 * ...
+                if dist >= 0:
+                    np.subtract(self.from_point, self.to_point, out=normal)
                 else:
-                    h[row] = relaxation
-                sign = -1.0 if dist >= 0 else 1.0
-                G[row] = sign * jacobian_row
-                self.written.append(row)
+                    np.subtract(self.to_point, self.from_point, out=normal)
+                if mujoco.mju_normalize3(normal) < mujoco.mjMINVAL:  # points coincide: mink's (1, 0, 0), signed after
+                    np.multiply(-1.0 if dist >= 0 else 1.0, normal @ jac2, out=G_rows[row])
+                else:
+                    np.matmul(normal, jac2, out=G_rows[row])
+                if dist > min_dist:
+                    h[row] = (limit.gain * (dist - min_dist) / self.dt) + limit.bound_relaxation
+                else:
+                    h[row] = limit.bound_relaxation
+                written.append(row)
+        for row in self.written:
+            if row not in written:
+                G_rows[row][:] = 0.0
+                h[row] = np.inf
+        self.written = written
 
 
 class _PairGroup:
@@ -259,36 +309,43 @@ class _PairGroup:
 
     def __init__(self, rows: list[int], model: mujoco.MjModel, data: mujoco.MjData, weld: int, center: np.ndarray,
                  radius: float, other: int) -> None:
-        self.rows, self.center, self.radius = rows, center, radius
+        self.rows, self.center, self.radius = rows, center.tolist(), radius
         self.weld_xmat, self.weld_xpos = data.xmat[weld], data.xpos[weld]
         self.other_xmat, self.other_xpos = data.geom_xmat[other], data.geom_xpos[other]
         kind = model.geom_type[other]
         self.box = model.geom_size[other].tolist() if kind == mujoco.mjtGeom.mjGEOM_BOX else None
         self.plane = kind == mujoco.mjtGeom.mjGEOM_PLANE
         self.other_radius = float(model.geom_rbound[other])
-        self._world = np.empty(3)
-        self._local = np.empty(3)
 
     def out_of_range(self) -> bool:
-        """True when every geom of the group is farther than ``radius`` minus its own extent from the other geom."""
-        world, local = self._world, self._local
-        mujoco.mju_mulMatVec3(world, self.weld_xmat, self.center)
-        world += self.weld_xpos
-        world -= self.other_xpos
-        if self.box is not None:  # distance from the sphere's centre to the box
-            mujoco.mju_mulMatTVec3(local, self.other_xmat, world)
-            gap = 0.0
-            for offset, half in zip(local.tolist(), self.box):
-                excess = abs(offset) - half
-                if excess > 0.0:
-                    gap += excess * excess
-            return gap > self.radius * self.radius
-        if self.plane:  # height above the plane (its z axis)
-            mujoco.mju_mulMatTVec3(local, self.other_xmat, world)
-            return float(local[2]) > self.radius
-        if self.other_radius <= 0.0:  # unbounded (a height field): never skipped
+        """True when every geom of the group is farther than the detection distance from the other geom."""
+        if self.radius == np.inf:
             return False
-        return math.sqrt(float(world @ world)) > self.radius + self.other_radius
+        r = self.weld_xmat.tolist()
+        p = self.weld_xpos.tolist()
+        o = self.other_xpos.tolist()
+        cx, cy, cz = self.center
+        # the sphere's centre relative to the other geom, in world axes
+        x = r[0] * cx + r[1] * cy + r[2] * cz + p[0] - o[0]
+        y = r[3] * cx + r[4] * cy + r[5] * cz + p[1] - o[1]
+        z = r[6] * cx + r[7] * cy + r[8] * cz + p[2] - o[2]
+        if self.box is None and not self.plane:
+            if self.other_radius <= 0.0:  # unbounded (a height field): never skipped
+                return False
+            reach = self.radius + self.other_radius
+            return x * x + y * y + z * z > reach * reach
+        m = self.other_xmat.tolist()  # into the other geom's frame
+        u = m[0] * x + m[3] * y + m[6] * z
+        v = m[1] * x + m[4] * y + m[7] * z
+        w = m[2] * x + m[5] * y + m[8] * z
+        if self.plane:  # height above the plane (its z axis)
+            return w > self.radius
+        gap = 0.0  # squared distance from the centre to the box
+        for offset, half in ((u, self.box[0]), (v, self.box[1]), (w, self.box[2])):
+            excess = abs(offset) - half
+            if excess > 0.0:
+                gap += excess * excess
+        return gap > self.radius * self.radius
 
 
 def _pair_groups(model: mujoco.MjModel, data: mujoco.MjData, pairs: list[tuple[int, int]], reach: float) -> list[_PairGroup]:

@@ -79,6 +79,11 @@ class DifferentialIK:
         self.frame_task.set_target(mink.SE3.identity())  # solve() writes each target into it
         self.qp = InPlaceQP(self.configuration, self.frame_task, self.posture_task, self.limits, dt, settings.damping)
         self._velocity = np.empty(model.nv)
+        self._dt = np.full(model.nv, dt)  # an array: numpy converts a Python scalar on every call
+        self._qpos = self.configuration.data.qpos
+        adr = arm.qpos_adr
+        contiguous = np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size))
+        self._arm_qpos = self._qpos[adr[0] : adr[0] + adr.size] if contiguous else None
 
     def reset(self, q: np.ndarray) -> None:
         """Restart from the measured arm joint positions."""
@@ -109,8 +114,8 @@ class DifferentialIK:
             return self.joint_targets
         # Configuration.integrate_inplace's arithmetic, then only the kinematics the next QP reads.
         model, data = self.model, self.configuration.data
-        np.divide(delta, self.dt, out=self._velocity)
-        mujoco.mj_integratePos(model, data.qpos, self._velocity, self.dt)
+        np.divide(delta, self._dt, out=self._velocity)
+        mujoco.mj_integratePos(model, self._qpos, self._velocity, self.dt)
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         return self.joint_targets
@@ -132,4 +137,6 @@ class DifferentialIK:
     @property
     def joint_targets(self) -> np.ndarray:
         """The arm's joint targets (a copy of the IK configuration's)."""
-        return self.configuration.data.qpos[self.arm.qpos_adr]
+        if self._arm_qpos is None:
+            return self._qpos[self.arm.qpos_adr]
+        return self._arm_qpos.copy()

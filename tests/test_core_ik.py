@@ -1,10 +1,20 @@
 """The IK teleop engine: tracking, drift, robustness to any command, determinism, QP failure."""
 
+import daqp
+import mink
 import mujoco
 import numpy as np
 import pytest
+from data_files import record
 
-from mjteleop.env import TeleopEnv
+import mjteleop.controller as controller_module
+from mjteleop.cli import main
+from mjteleop.devices.scripted import ScriptedExpert
+from mjteleop.env import TABLE_OBSTACLES, TeleopEnv
+from mjteleop.ik.kinematic_model import kinematic_model
+from mjteleop.ik.solver import DifferentialIK
+from mjteleop.ik.teleop import TeleopIK
+from mjteleop.sim.robot import hand_geoms
 
 OPEN = -1.0
 
@@ -169,3 +179,146 @@ def test_failed_qp_holds_the_last_joint_targets(env):
     targets = env.ik.step(env.data, np.r_[0.5, 0, 0, 0, 0, 0])
     assert solver.failures == failures + 1
     np.testing.assert_array_equal(targets, held)
+
+
+# -- the IK's speed work changes no float: reduced kinematic model, QP built in place ------------------------
+
+
+def _whole_scene_solver(env):
+    """The IK on the kinematic model as it was built before it was reduced: every geom, site and body of the scene."""
+    joints = [env.model.joint(j).name for j in env.arm.joint_ids]
+    ik = TeleopIK(env.model, env.arm, env.control_dt, ik_model=kinematic_model(env.scene.spec, joints),
+                  settings=env.ik.solver.settings, hand_geoms=hand_geoms(env.model, env.arm),
+                  obstacle_geoms=TABLE_OBSTACLES)
+    return ik.solver
+
+
+def _mink_solve(solver, position, quat):
+    """Plain mink: mink.build_ik, daqp on its problem, Configuration.integrate_inplace (the IK before this work)."""
+    target = mink.SE3.identity()
+    target.wxyz_xyz[:4] = quat
+    target.wxyz_xyz[4:] = position
+    solver.frame_task.set_target(target)
+    problem = mink.build_ik(solver.configuration, solver.tasks, solver.dt, solver.settings.damping, solver.limits)
+    delta, _, exitflag, _ = daqp.solve(problem.P, problem.q, problem.G, problem.h, np.full(problem.h.size, -1e30))
+    if exitflag < 1 or not np.all(np.isfinite(delta)):
+        solver.failures += 1
+    else:
+        solver.configuration.integrate_inplace(delta / solver.dt, solver.dt)
+    return solver.configuration.q[solver.arm.qpos_adr]
+
+
+def _recorded_solves(env, task, steps, random_commands=False):
+    """Each IK solve's input (IK configuration before it, target position, target quaternion) and output, over
+    scripted episodes back to back (or random commands)."""
+    solver = env.ik.solver
+    solve = solver.solve
+    records = []
+
+    def recording(position, quat):
+        q = solver.configuration.data.qpos.copy()
+        result = solve(position, quat)
+        records.append((q, position.copy(), quat.copy(), result.copy()))
+        return result
+
+    device = ScriptedExpert(task, seed=0)
+    rng = np.random.default_rng(7)
+    obs, seed = env.reset(0), 0
+    device.reset()
+    solver.solve = recording
+    try:
+        for _ in range(steps):
+            command = device.read(obs)
+            action = rng.uniform(-1, 1, 7) if random_commands else np.r_[command.twist, command.gripper]
+            obs = env.step(action)
+            if env.success() or env.steps >= env.task.horizon:
+                seed += 1
+                obs = env.reset(seed)
+                device.reset()
+    finally:
+        del solver.solve
+    return records
+
+
+@pytest.mark.parametrize("task", ["lift", "stack"])
+def test_the_qp_built_in_place_is_mink_build_iks_float_for_float(task):
+    env = TeleopEnv(task)
+    solver = env.ik.solver
+    records = _recorded_solves(env, task, 400)
+    differing, collision_rows = 0, 0
+    for q, position, quat, _ in records:
+        solver.configuration.update(q)
+        wxyz_xyz = solver.frame_task.transform_target_to_world.wxyz_xyz
+        wxyz_xyz[:4] = quat
+        wxyz_xyz[4:] = position
+        built = [a.copy() for a in solver.qp.build()]
+        reference = solver.mink_problem()
+        differing += not all(np.array_equal(a, b) for a, b in zip(built, reference))
+        collision_rows += int(np.isfinite(built[3][-len(solver.limits[2].geom_id_pairs):]).sum())
+    print(f"{task}: {len(records)} QPs ({collision_rows} active hand-table rows), {differing} differ from mink.build_ik's")
+    assert differing == 0
+    assert collision_rows > 100  # the collision rows were exercised, not only the empty ones
+
+
+@pytest.mark.parametrize("random_commands", [False, True])
+def test_the_reduced_ik_gives_the_joint_targets_of_plain_mink_on_the_whole_scene(random_commands):
+    env = TeleopEnv("lift")
+    reference = _whole_scene_solver(env)
+    reference.posture_task.set_target(env.ik.solver.posture_task.target_q)
+    records = _recorded_solves(env, "lift", 400, random_commands)
+    worst, differing = 0.0, 0
+    for q, position, quat, targets in records:
+        reference.configuration.update(q)
+        expected = _mink_solve(reference, position, quat)
+        worst = max(worst, float(np.abs(expected - targets).max()))
+        differing += not np.array_equal(expected, targets)
+    model, whole = env.ik.solver.model, reference.model
+    print(f"{len(records)} solves ({'random' if random_commands else 'scripted'} commands): IK model {model.ngeom} geoms "
+          f"{model.nbody} bodies (whole scene {whole.ngeom} / {whole.nbody}); largest difference {worst:.3g} rad, "
+          f"{differing} differ")
+    assert worst <= 1e-9
+    assert differing == 0  # the same floats: replay of files recorded before stays exact
+
+
+def test_the_kinematic_model_keeps_the_named_geoms_and_site_where_they_were():
+    env = TeleopEnv("lift")
+    reduced, whole = env.ik.solver.model, _whole_scene_solver(env).model
+    hand = hand_geoms(env.model, env.arm)
+    kept = sorted(reduced.geom(g).name for g in range(reduced.ngeom))
+    assert kept == sorted([*hand, *TABLE_OBSTACLES])
+    assert [reduced.site(s).name for s in range(reduced.nsite)] == [env.robot.tcp_site]
+    assert reduced.nmesh == 0 and mujoco.mj_name2id(reduced, mujoco.mjtObj.mjOBJ_BODY, "cube_main") < 0
+    reduced_data, whole_data = mujoco.MjData(reduced), mujoco.MjData(whole)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        q = rng.uniform(*reduced.jnt_range.T)
+        for model, data in ((reduced, reduced_data), (whole, whole_data)):
+            data.qpos[:] = q
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+        for name in kept:
+            assert np.array_equal(reduced_data.geom(name).xpos, whole_data.geom(name).xpos)
+            assert np.array_equal(reduced_data.geom(name).xmat, whole_data.geom(name).xmat)
+        site = env.robot.tcp_site
+        assert np.array_equal(reduced_data.site(site).xpos, whole_data.site(site).xpos)
+        assert np.array_equal(reduced_data.subtree_com[reduced.body("robot0_base").id],
+                              whole_data.subtree_com[whole.body("robot0_base").id])  # the frame of the Jacobians
+    print(f"{reduced.ngeom} of {whole.ngeom} geoms, {reduced.nbody} of {whole.nbody} bodies, {reduced.nsite} of "
+          f"{whole.nsite} sites; poses equal at 200 configurations")
+
+
+def test_a_file_recorded_with_plain_mink_on_the_whole_scene_replays_exactly(tmp_path, monkeypatch, capsys):
+    # Record as mjteleop did before the reduced model and the in-place QP, then replay with today's IK.
+    whole_model = kinematic_model
+    monkeypatch.setattr(controller_module, "kinematic_model", lambda spec, joints, *_: whole_model(spec, joints))
+    calls = []
+    monkeypatch.setattr(DifferentialIK, "solve", lambda self, p, q: calls.append(1) or _mink_solve(self, p, q))
+    path = tmp_path / "plain_mink.hdf5"
+    assert record(path, episodes=3, seed=11) == 0
+    monkeypatch.undo()
+    assert calls
+    capsys.readouterr()
+    assert main(["replay", str(path), "--mode", "actions", "--render", "none"]) == 0
+    out = capsys.readouterr().out
+    print(out)
+    assert out.strip().splitlines()[-1] == "max state divergence: 0"

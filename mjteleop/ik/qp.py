@@ -113,7 +113,9 @@ class _FrameRows:
         self.jacp, self.jacr = self.jac[:3], self.jac[3:]
         self.body_jac = np.empty((6, model.nv))
         self.jlog_jac = np.empty((6, model.nv))
-        self.minus_cost_column = -task.cost[:, None]  # the IK's costs are fixed at construction
+        # -cost[:, None] broadcast to the rows' shape (a same-shape product is numpy's fast loop); the
+        # IK's costs are fixed at construction
+        self.minus_cost = np.repeat(-task.cost[:, None], model.nv, axis=1)
         self.W, self.f = W, f
 
     def update(self) -> float:
@@ -128,7 +130,7 @@ class _FrameRows:
             np.multiply(task.gain, error, out=error)
         np.multiply(task.cost, error, out=self.f)  # mink: cost * (-gain * error); negated
         np.matmul(_native.se3_jlog(_native.se3_inverse_multiply(target, frame)), self.body_jac, out=self.jlog_jac)
-        np.multiply(self.minus_cost_column, self.jlog_jac, out=self.W)  # mink: cost[:, None] * (-jlog @ J)
+        np.multiply(self.minus_cost, self.jlog_jac, out=self.W)  # mink: cost[:, None] * (-jlog @ J)
         return task.lm_damping * float(np.dot(self.f, self.f))
 
 
@@ -263,43 +265,46 @@ class _CollisionRows(_Rows):
     def bind(self, G: np.ndarray, h: np.ndarray) -> None:
         super().bind(G, h)
         h[:] = np.inf
-        self.G_rows = list(G)  # one view per row
+        for group in self.groups:  # everything a pair's row needs, looked up once
+            group.members = [(row, *self.pairs[row], G[row]) for row in group.rows]
+        self.G_rows = list(G)
 
     def update(self) -> None:
-        limit, model, data, G_rows, h = self.limit, self.model, self.data, self.G_rows, self.h
+        limit, model, data, h = self.limit, self.model, self.data, self.h
         distmax = limit.collision_detection_distance
         min_dist = limit.minimum_distance_from_collisions
+        relaxation = limit.bound_relaxation
         fromto, normal, jac1, jac2 = self.fromto, self.normal, self.jac1, self.jac2
+        from_point, to_point = self.from_point, self.to_point
+        geom_distance, jac, subtract, normalize, matmul = (
+            mujoco.mj_geomDistance, mujoco.mj_jac, np.subtract, mujoco.mju_normalize3, np.matmul)
         written = []
         for group in self.groups:
             if group.out_of_range():
                 continue
-            for row in group.rows:
-                geom1, geom2, body1, body2, static1 = self.pairs[row]
-                dist = mujoco.mj_geomDistance(model, data, geom1, geom2, distmax, fromto)
+            for row, geom1, geom2, body1, body2, static1, G_row in group.members:
+                dist = geom_distance(model, data, geom1, geom2, distmax, fromto)
                 if abs(dist - distmax) < 1e-12:
                     continue
-                mujoco.mj_jac(model, data, jac2, None, self.to_point, body2)
+                jac(model, data, jac2, None, to_point, body2)
                 if not static1:
-                    mujoco.mj_jac(model, data, jac1, None, self.from_point, body1)
-                    np.subtract(jac2, jac1, out=jac2)
+                    jac(model, data, jac1, None, from_point, body1)
+                    subtract(jac2, jac1, out=jac2)
                 # mink: -1 * (normalize(to - from) @ J) for dist >= 0, else +1 * ...
                 if dist >= 0:
-                    np.subtract(self.from_point, self.to_point, out=normal)
+                    subtract(from_point, to_point, out=normal)
                 else:
-                    np.subtract(self.to_point, self.from_point, out=normal)
-                if mujoco.mju_normalize3(normal) < mujoco.mjMINVAL:  # points coincide: mink's (1, 0, 0), signed after
-                    np.multiply(-1.0 if dist >= 0 else 1.0, normal @ jac2, out=G_rows[row])
+                    subtract(to_point, from_point, out=normal)
+                if normalize(normal) < mujoco.mjMINVAL:  # points coincide: mink's (1, 0, 0), signed after
+                    np.multiply(-1.0 if dist >= 0 else 1.0, normal @ jac2, out=G_row)
                 else:
-                    np.matmul(normal, jac2, out=G_rows[row])
-                if dist > min_dist:
-                    h[row] = (limit.gain * (dist - min_dist) / self.dt) + limit.bound_relaxation
-                else:
-                    h[row] = limit.bound_relaxation
+                    matmul(normal, jac2, out=G_row)
+                # mink: gain * (dist - min_dist) / dt + relaxation
+                h[row] = (limit.gain * (dist - min_dist) / self.dt) + relaxation if dist > min_dist else relaxation
                 written.append(row)
         for row in self.written:
             if row not in written:
-                G_rows[row][:] = 0.0
+                self.G_rows[row][:] = 0.0
                 h[row] = np.inf
         self.written = written
 
@@ -310,16 +315,18 @@ class _PairGroup:
     def __init__(self, rows: list[int], model: mujoco.MjModel, data: mujoco.MjData, weld: int, center: np.ndarray,
                  radius: float, other: int) -> None:
         self.rows, self.center, self.radius = rows, center.tolist(), radius
+        self.members: list[tuple] = []  # (row, geom1, geom2, body1, body2, geom1 static, G row), set by the rows' bind
         self.weld_xmat, self.weld_xpos = data.xmat[weld], data.xpos[weld]
         self.other_xmat, self.other_xpos = data.geom_xmat[other], data.geom_xpos[other]
         kind = model.geom_type[other]
         self.box = model.geom_size[other].tolist() if kind == mujoco.mjtGeom.mjGEOM_BOX else None
         self.plane = kind == mujoco.mjtGeom.mjGEOM_PLANE
         self.other_radius = float(model.geom_rbound[other])
+        self.unbounded = not np.isfinite(radius)  # a moving geom without a bounding sphere (a plane)
 
     def out_of_range(self) -> bool:
         """True when every geom of the group is farther than the detection distance from the other geom."""
-        if self.radius == np.inf:
+        if self.unbounded:
             return False
         r = self.weld_xmat.tolist()
         p = self.weld_xpos.tolist()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -109,7 +110,7 @@ class DifferentialIK:
             delta, exitflag = np.linalg.solve(H, -c), 1
         else:
             delta, _, exitflag, _ = daqp.solve(H, c, G, h, self.qp.lower)
-        if exitflag < 1 or not np.isfinite(delta).all():
+        if exitflag < 1 or not math.isfinite(np.dot(delta, delta)):  # a NaN or inf anywhere (or an absurd step)
             self.failures += 1
             return self.joint_targets
         # Configuration.integrate_inplace's arithmetic, then only the kinematics the next QP reads.

@@ -41,17 +41,30 @@ def kinematic_model(
 
 
 def _prune(spec: mujoco.MjSpec, geoms: set[str] | None, sites: set[str] | None) -> None:
-    """Delete the geoms and sites not named (None keeps all of a kind), then the bodies and
-    assets left unused."""
+    """Drop the geoms and sites not named (None keeps all of a kind), then the bodies left empty.
+
+    MuJoCo's discard_visual drops geoms that collide with nothing in one pass (with the meshes,
+    materials and textures only they use), where deleting a hundred geoms one by one takes
+    long: the geoms to drop are made non-colliding first, and the ones that stay but do not
+    collide are shielded from it and restored.
+    """
     inferred = _inertia_from_geoms(spec)
     if sites is not None:
         for site in list(spec.sites):
             if site.name not in sites:
                 spec.delete(site)
     if geoms is not None:
-        for geom in list(spec.geoms):
-            if geom.name not in geoms and not (geom.parent.name in inferred and _counts_for_inertia(spec, geom)):
-                spec.delete(geom)
+        shielded = []
+        for geom in spec.geoms:
+            stays = geom.name in geoms or (geom.parent.name in inferred and _counts_for_inertia(spec, geom))
+            if not stays:
+                geom.contype = geom.conaffinity = 0
+            elif not (geom.contype or geom.conaffinity):
+                shielded.append(geom)
+                geom.contype = 1
+        spec.discard_visual()
+        for geom in shielded:
+            geom.contype = 0
     arm_trees = {_top(body).name for body in spec.bodies if body.joints}
     for body in reversed(list(spec.bodies)[1:]):  # children before parents
         if body.geoms or body.sites or body.joints or body.bodies:
@@ -59,7 +72,6 @@ def _prune(spec: mujoco.MjSpec, geoms: set[str] | None, sites: set[str] | None) 
         if _top(body).name in arm_trees and body.explicitinertial and body.mass > 0:
             continue  # the masses of the arm's tree set the point MuJoCo's Jacobians are taken about
         spec.delete(body)
-    _prune_assets(spec)
 
 
 def _top(body: mujoco.MjsBody) -> mujoco.MjsBody:
@@ -67,22 +79,6 @@ def _top(body: mujoco.MjsBody) -> mujoco.MjsBody:
     while body.parent.name != "world":
         body = body.parent
     return body
-
-
-def _prune_assets(spec: mujoco.MjSpec) -> None:
-    """Delete the meshes, materials and textures no remaining geom or site uses."""
-    meshes = {geom.meshname for geom in spec.geoms}
-    materials = {element.material for element in [*spec.geoms, *spec.sites]}
-    for mesh in list(spec.meshes):
-        if mesh.name not in meshes:
-            spec.delete(mesh)
-    for material in list(spec.materials):
-        if material.name not in materials:
-            spec.delete(material)
-    textures = {name for material in spec.materials for name in material.textures}
-    for texture in list(spec.textures):
-        if texture.name not in textures:
-            spec.delete(texture)
 
 
 def _inertia_from_geoms(spec: mujoco.MjSpec) -> set[str]:

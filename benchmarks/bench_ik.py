@@ -179,20 +179,45 @@ def profile_loop(env: TeleopEnv, steps: int, top: int = 12) -> str:
 
 
 def py_spy(variant: str, steps: int, top: int = 15) -> str:
-    """py-spy's leaf functions (sampled own time) of one loop, run in a child process."""
+    """py-spy's samples inside the solve calls of one loop (run in a child process): the share of
+    the solve's samples in each of its callees, and in each leaf function (native frames too)."""
     if shutil.which("py-spy") is None:
         return "py-spy is not installed: pip install '.[bench]'"
     with tempfile.TemporaryDirectory() as tmp:
         raw = Path(tmp) / "samples.txt"
-        subprocess.run(["py-spy", "record", "--rate", "1000", "--format", "raw", "--native", "--output", str(raw), "--",
+        subprocess.run(["py-spy", "record", "--rate", "2000", "--format", "raw", "--native", "--output", str(raw), "--",
                         sys.executable, __file__, "--loop-only", variant, "--steps", str(steps)],
                        check=True, capture_output=True)
+        callees: Counter[str] = Counter()
         leaves: Counter[str] = Counter()
         for line in raw.read_text().splitlines():
             stack, _, count = line.rpartition(" ")
-            leaves[stack.split(";")[-1]] += int(count)
-    total = sum(leaves.values())
-    return "\n".join(f"{100 * n / total:5.1f}%  {name}" for name, n in leaves.most_common(top))
+            frames = stack.split(";")
+            inside = [i for i, frame in enumerate(frames) if _is_solve(frame)]
+            if not inside:
+                continue
+            below = frames[inside[0] + 1 :]
+            callees[_short(below[0]) if below else "(the solve's own lines)"] += int(count)
+            leaves[_short(frames[-1])] += int(count)
+    total = sum(callees.values())
+    if not total:
+        return "no samples inside the solve"
+    lines = [f"{total} samples in the solve calls; by callee:"]
+    lines += [f"  {100 * n / total:5.1f}%  {name}" for name, n in callees.most_common(top)]
+    lines.append("by leaf function:")
+    lines += [f"  {100 * n / total:5.1f}%  {name}" for name, n in leaves.most_common(top)]
+    return "\n".join(lines)
+
+
+def _is_solve(frame: str) -> bool:
+    """DifferentialIK.solve, or the before-variant's mink_build_ik_solve."""
+    return frame.startswith("DifferentialIK.solve (") and "ik/solver.py" in frame or frame.startswith("mink_build_ik_solve (")
+
+
+def _short(frame: str) -> str:
+    """'name (path/to/file.py:12)' -> 'name (file.py)'."""
+    name, _, where = frame.partition(" (")
+    return f"{name} ({Path(where.rstrip(')').split(':')[0]).name})" if where else name
 
 
 def main() -> None:
@@ -246,7 +271,7 @@ def main() -> None:
             print(profile_loop(envs[name], args.steps))
     if args.py_spy:
         for name in VARIANTS:
-            print(f"py-spy, {name}, leaf functions over one loop of {args.steps} steps (the whole process):")
+            print(f"py-spy, {name}, one loop of {args.steps} steps:")
             print(py_spy(name, args.steps))
             print()
 

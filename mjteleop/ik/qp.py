@@ -5,7 +5,8 @@ identity, projection stack and bound vector per task and limit, zeroed collision
 recomputes the parts that never change: the posture task's Jacobian, the velocity limit, the
 configuration limit's projections. On a 7-dof arm those numpy calls, not the arithmetic, are
 its cost (about a microsecond each). This builds the same objective and inequalities into
-arrays allocated once, with the operations mink uses in the order it uses them, so (H, c, G, h)
+arrays allocated once, with the operations mink uses in the order it uses them (np.dot where mink
+writes @: the same BLAS call without the gufunc machinery, a third of the time), so (H, c, G, h)
 compare equal to what ``build_ik`` returns, float for float (``tests/test_core_ik.py`` checks
 it on recorded steps). Where a negation is folded into a product (-(a b) computed as (-a) b,
 exact in IEEE arithmetic) only the sign of an exact zero can differ, which no later operation
@@ -90,8 +91,8 @@ class InPlaceQP:
     def objective(self, mu: float) -> None:
         """H = W^T W + (damping + mu) I and c = -(e W), mink's sums of the task residuals."""
         W = self._W
-        np.matmul(W.T, W, out=self.H)
-        np.matmul(self._f, W, out=self.c)
+        np.dot(W.T, W, out=self.H)
+        np.dot(self._f, W, out=self.c)
         self._shift[0] = self.damping + mu
         np.add(self._diagonal, self._shift, out=self._diagonal)
 
@@ -123,13 +124,13 @@ class _FrameRows:
         task = self.task
         frame = _native.xmat_xpos_to_wxyz_xyz(self.xmat, self.xpos)
         self.jac_func(self.model, self.data, self.jacp, self.jacr, self.frame_id)
-        np.matmul(_native.se3_rotation_adjoint_from_xmat(self.xmat), self.jac, out=self.body_jac)
+        np.dot(_native.se3_rotation_adjoint_from_xmat(self.xmat), self.jac, out=self.body_jac)
         target = task.transform_target_to_world.wxyz_xyz
         error = _native.se3_rminus(target, frame)
         if task.gain != 1.0:
             np.multiply(task.gain, error, out=error)
         np.multiply(task.cost, error, out=self.f)  # mink: cost * (-gain * error); negated
-        np.matmul(_native.se3_jlog(_native.se3_inverse_multiply(target, frame)), self.body_jac, out=self.jlog_jac)
+        np.dot(_native.se3_jlog(_native.se3_inverse_multiply(target, frame)), self.body_jac, out=self.jlog_jac)
         np.multiply(self.minus_cost, self.jlog_jac, out=self.W)  # mink: cost[:, None] * (-jlog @ J)
         return task.lm_damping * float(np.dot(self.f, self.f))
 
@@ -276,8 +277,8 @@ class _CollisionRows(_Rows):
         relaxation = limit.bound_relaxation
         fromto, normal, jac1, jac2 = self.fromto, self.normal, self.jac1, self.jac2
         from_point, to_point = self.from_point, self.to_point
-        geom_distance, jac, subtract, normalize, matmul = (
-            mujoco.mj_geomDistance, mujoco.mj_jac, np.subtract, mujoco.mju_normalize3, np.matmul)
+        geom_distance, jac, subtract, normalize, dot = (
+            mujoco.mj_geomDistance, mujoco.mj_jac, np.subtract, mujoco.mju_normalize3, np.dot)
         written = []
         for group in self.groups:
             if group.out_of_range():
@@ -298,7 +299,7 @@ class _CollisionRows(_Rows):
                 if normalize(normal) < mujoco.mjMINVAL:  # points coincide: mink's (1, 0, 0), signed after
                     np.multiply(-1.0 if dist >= 0 else 1.0, normal @ jac2, out=G_row)
                 else:
-                    matmul(normal, jac2, out=G_row)
+                    dot(normal, jac2, out=G_row)
                 # mink: gain * (dist - min_dist) / dt + relaxation
                 h[row] = (limit.gain * (dist - min_dist) / self.dt) + relaxation if dist > min_dist else relaxation
                 written.append(row)

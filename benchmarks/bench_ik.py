@@ -69,21 +69,25 @@ def mink_build_ik_solve(solver: DifferentialIK, position: np.ndarray, quat: np.n
     return solver.configuration.q[solver.arm.qpos_adr]
 
 
-def timed_loop(env: TeleopEnv, steps: int) -> tuple[np.ndarray, np.ndarray, list]:
+def timed_loop(env: TeleopEnv, steps: int) -> tuple[np.ndarray, np.ndarray, list, np.ndarray]:
     """bench_core's method: scripted Lift episodes back to back, each solve call timed.
 
-    Returns the solve times (us), the joint targets of each solve and each solve's input
-    (IK configuration before it, target position, target quaternion).
+    Returns the solve times (us, wall clock as bench_core.py), the joint targets of each solve,
+    each solve's input (IK configuration before it, target position, target quaternion) and the
+    solve's CPU time (us, this thread's: on a shared machine it leaves out the time the solve
+    waited for a core).
     """
     solver = env.ik.solver
     solve = solver.solve
-    times, targets, inputs = [], [], []
+    times, targets, inputs, cpu = [], [], [], []
 
     def timed_solve(position, quat):
         inputs.append((solver.configuration.data.qpos.copy(), position.copy(), quat.copy()))
+        cpu_start = time.thread_time_ns()
         start = time.perf_counter()
         result = solve(position, quat)
         times.append(time.perf_counter() - start)
+        cpu.append(time.thread_time_ns() - cpu_start)
         targets.append(result.copy())
         return result
 
@@ -104,7 +108,7 @@ def timed_loop(env: TeleopEnv, steps: int) -> tuple[np.ndarray, np.ndarray, list
                 device.reset()
     finally:
         solver.solve = solve
-    return np.array(times) * 1e6, np.array(targets), inputs
+    return np.array(times) * 1e6, np.array(targets), inputs, np.array(cpu) * 1e-3
 
 
 def _clock(parts: dict[str, list[float]], name: str, fn, *args):
@@ -238,11 +242,13 @@ def main() -> None:
         model = env.ik.solver.model
         print(f"{name}: kinematic model {model.nbody} bodies, {model.ngeom} geoms, {model.nsite} sites, {model.nmesh} meshes")
     runs: dict[str, list[np.ndarray]] = {name: [] for name in VARIANTS}
+    cpu_runs: dict[str, list[np.ndarray]] = {name: [] for name in VARIANTS}
     targets, inputs = {}, {}
     for _ in range(args.repeats):
         for name in VARIANTS:
-            times, targets[name], inputs[name] = timed_loop(envs[name], args.steps)
+            times, targets[name], inputs[name], cpu = timed_loop(envs[name], args.steps)
             runs[name].append(times)
+            cpu_runs[name].append(cpu)
     same = np.array_equal(targets["before"], targets["after"])
     diff = float(np.abs(targets["before"] - targets["after"]).max())
     best = {name: min(runs[name], key=np.median) for name in VARIANTS}
@@ -252,6 +258,9 @@ def main() -> None:
         rows.append((f"IK solve, median ({name})", f"{np.median(best[name]):.1f} us", f"runs: {medians}"))
         rows.append((f"IK solve, p99 ({name})", f"{np.percentile(best[name], 99):.1f} us",
                      f"max {best[name].max():.0f} us"))
+        cpu = min(cpu_runs[name], key=np.median)
+        rows.append((f"IK solve, CPU time median / p99 ({name})", f"{np.median(cpu):.1f} / {np.percentile(cpu, 99):.0f} us",
+                     "this thread's CPU time"))
     rows.append(("median before / after", f"{np.median(best['before']) / np.median(best['after']):.1f}x",
                  f"p99 {np.percentile(best['before'], 99) / np.percentile(best['after'], 99):.1f}x"))
     rows.append(("same joint targets at every step", "yes" if same else "NO", f"max difference {diff:.3g} rad"))

@@ -57,6 +57,8 @@ class InPlaceQP:
         self.frame_rows = _FrameRows(configuration, frame_task, self._W[:6], self._f[:6])
         self._posture_error = self._f[6:]
         self._posture_free = posture_task._v_ids  # free-joint dofs the posture ignores
+        kinds = set(model.jnt_type.tolist())
+        self._hinges_only = kinds <= {int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)}
         rows = [_rows(limit, configuration, dt) for limit in limits]
         sizes = [r.size for r in rows]
         self.G = np.zeros((sum(sizes), nv))
@@ -80,7 +82,10 @@ class InPlaceQP:
         """The posture task's weighted error (its Jacobian rows are constant); returns its LM term."""
         posture = self.posture_task
         error = self._posture_error
-        mujoco.mj_differentiatePos(self._model, error, 1.0, posture.target_q, self._qpos)  # q - q*
+        if self._hinges_only:  # mj_differentiatePos is then (q - q*) / 1.0: the same floats
+            np.subtract(self._qpos, posture.target_q, out=error)
+        else:
+            mujoco.mj_differentiatePos(self._model, error, 1.0, posture.target_q, self._qpos)  # q - q*
         if self._posture_free is not None:
             error[self._posture_free] = 0.0
         if posture.gain != 1.0:
@@ -319,11 +324,14 @@ class _PairGroup:
         self.members: list[tuple] = []  # (row, geom1, geom2, body1, body2, geom1 static, G row), set by the rows' bind
         self.weld_xmat, self.weld_xpos = data.xmat[weld], data.xpos[weld]
         self.other_xmat, self.other_xpos = data.geom_xmat[other], data.geom_xpos[other]
-        kind = model.geom_type[other]
-        self.box = model.geom_size[other].tolist() if kind == mujoco.mjtGeom.mjGEOM_BOX else None
-        self.plane = kind == mujoco.mjtGeom.mjGEOM_PLANE
+        kind = int(model.geom_type[other])
+        self.box = model.geom_size[other].tolist() if kind == int(mujoco.mjtGeom.mjGEOM_BOX) else None
+        self.plane = kind == int(mujoco.mjtGeom.mjGEOM_PLANE)
         self.other_radius = float(model.geom_rbound[other])
         self.unbounded = not np.isfinite(radius)  # a moving geom without a bounding sphere (a plane)
+        # a static geom's pose never changes: read it once (data holds the kinematics of _pair_groups)
+        static = model.body_weldid[model.geom_bodyid[other]] == 0
+        self.other_pose = (data.geom_xpos[other].tolist(), data.geom_xmat[other].tolist()) if static else None
 
     def out_of_range(self) -> bool:
         """True when every geom of the group is farther than the detection distance from the other geom."""
@@ -331,7 +339,7 @@ class _PairGroup:
             return False
         r = self.weld_xmat.tolist()
         p = self.weld_xpos.tolist()
-        o = self.other_xpos.tolist()
+        o, m = self.other_pose if self.other_pose is not None else (self.other_xpos.tolist(), self.other_xmat.tolist())
         cx, cy, cz = self.center
         # the sphere's centre relative to the other geom, in world axes
         x = r[0] * cx + r[1] * cy + r[2] * cz + p[0] - o[0]
@@ -342,7 +350,6 @@ class _PairGroup:
                 return False
             reach = self.radius + self.other_radius
             return x * x + y * y + z * z > reach * reach
-        m = self.other_xmat.tolist()  # into the other geom's frame
         u = m[0] * x + m[3] * y + m[6] * z
         v = m[1] * x + m[4] * y + m[7] * z
         w = m[2] * x + m[5] * y + m[8] * z

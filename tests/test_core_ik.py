@@ -9,11 +9,13 @@ from data_files import record
 
 import mjteleop.controller as controller_module
 from mjteleop.cli import main
+from mjteleop.controller import TeleopController
 from mjteleop.devices.scripted import ScriptedExpert
 from mjteleop.env import TABLE_OBSTACLES, TeleopEnv
 from mjteleop.ik.kinematic_model import kinematic_model
 from mjteleop.ik.solver import DifferentialIK
 from mjteleop.ik.teleop import TeleopIK
+from mjteleop.sim.bundled import bundled_scene
 from mjteleop.sim.robot import hand_geoms
 
 OPEN = -1.0
@@ -322,3 +324,23 @@ def test_a_file_recorded_with_plain_mink_on_the_whole_scene_replays_exactly(tmp_
     out = capsys.readouterr().out
     print(out)
     assert out.strip().splitlines()[-1] == "max state divergence: 0"
+
+
+def test_the_qp_built_in_place_on_a_whole_model_with_a_free_cube_is_mink_build_iks():
+    # Without spec= the IK runs on the simulated model itself: the cube's free joint, the fingers' equality.
+    scene = bundled_scene("lift")
+    model, data = scene.model, scene.data
+    controller = TeleopController(model, "gripper0_right_grip_site", obstacle_geoms=TABLE_OBSTACLES)
+    solver = controller.ik.solver
+    assert solver.model is model and solver.posture_task._v_ids is not None
+    controller.reset(data)
+    rng = np.random.default_rng(2)
+    differing = 0
+    position, quat = controller.target.position.copy(), controller.target.quat.copy()  # on the TCP after reset
+    for _ in range(100):
+        solver.solve(position + rng.uniform(-0.03, 0.03, 3), quat)  # leaves its target set for the comparison
+        built = [a.copy() for a in solver.qp.build()]
+        reference = solver.mink_problem()
+        differing += not all(np.array_equal(a, b) for a, b in zip(built, reference))
+    print(f"whole model ({model.nv} dofs): {differing} of 100 QPs differ from mink.build_ik's")
+    assert differing == 0

@@ -91,12 +91,15 @@ def main() -> None:
         rows.append((f"  {name}", f"{per_call_us(lambda f=fn: f(model, data), n):.1f} us",
                      "equality rows no IK task reads" if name == "mj_makeConstraint" else ""))
 
-    a, b = np.ones((7, model.nv)), np.ones(7)
+    a, b, W, normal, J = np.ones((7, model.nv)), np.ones(7), np.ones((15, model.nv)), np.ones(3), np.ones((3, model.nv))
     for label, fn in (("np.vstack of two 7 x nv blocks", lambda: np.vstack([a, a])),
                       ("np.hstack of two 7-vectors", lambda: np.hstack([b, b])),
                       ("np.eye(nv)", lambda: np.eye(model.nv)),
                       ("7 x nv array times a Python float", lambda: 0.05 * a),
-                      ("W^T W, W 15 x nv (the objective's arithmetic)", lambda: np.ones((15, model.nv)).T @ np.ones((15, model.nv)))):
+                      ("W.T @ W, W 15 x nv (all of the objective's arithmetic)", lambda: W.T @ W),
+                      ("np.dot(W.T, W): the same BLAS call", lambda: np.dot(W.T, W)),
+                      ("normal @ J, 3 x nv (a collision row)", lambda: normal @ J),
+                      ("np.dot(normal, J)", lambda: np.dot(normal, J))):
         rows.append((f"numpy: {label}", f"{per_call_us(fn, n):.2f} us", ""))
 
     qp = InPlaceQP(configuration, frame, posture, limits, DT, 1e-4)

@@ -316,13 +316,17 @@ class _CollisionRows(_Rows):
 
 
 class _PairGroup:
-    """Collision pairs between the geoms of one weld and one other geom, behind one sphere test."""
+    """Collision pairs between the geoms of one weld and one other geom, behind one sphere test.
 
-    def __init__(self, rows: list[int], model: mujoco.MjModel, data: mujoco.MjData, weld: int, center: np.ndarray,
-                 radius: float, other: int) -> None:
-        self.rows, self.center, self.radius = rows, center.tolist(), radius
+    The sphere is centred on one of the weld's geoms (the one nearest the middle of them all),
+    whose world position MuJoCo's kinematics already gives, and holds every geom of the group.
+    """
+
+    def __init__(self, rows: list[int], model: mujoco.MjModel, data: mujoco.MjData, anchor: int, radius: float,
+                 other: int) -> None:
+        self.rows, self.radius = rows, radius
         self.members: list[tuple] = []  # (row, geom1, geom2, body1, body2, geom1 static, G row), set by the rows' bind
-        self.weld_xmat, self.weld_xpos = data.xmat[weld], data.xpos[weld]
+        self.anchor_xpos = data.geom_xpos[anchor]
         self.other_xmat, self.other_xpos = data.geom_xmat[other], data.geom_xpos[other]
         kind = int(model.geom_type[other])
         self.box = model.geom_size[other].tolist() if kind == int(mujoco.mjtGeom.mjGEOM_BOX) else None
@@ -337,20 +341,15 @@ class _PairGroup:
         """True when every geom of the group is farther than the detection distance from the other geom."""
         if self.unbounded:
             return False
-        r = self.weld_xmat.tolist()
-        p = self.weld_xpos.tolist()
+        a = self.anchor_xpos.tolist()
         o, m = self.other_pose if self.other_pose is not None else (self.other_xpos.tolist(), self.other_xmat.tolist())
-        cx, cy, cz = self.center
-        # the sphere's centre relative to the other geom, in world axes
-        x = r[0] * cx + r[1] * cy + r[2] * cz + p[0] - o[0]
-        y = r[3] * cx + r[4] * cy + r[5] * cz + p[1] - o[1]
-        z = r[6] * cx + r[7] * cy + r[8] * cz + p[2] - o[2]
+        x, y, z = a[0] - o[0], a[1] - o[1], a[2] - o[2]  # the sphere's centre relative to the other geom
         if self.box is None and not self.plane:
             if self.other_radius <= 0.0:  # unbounded (a height field): never skipped
                 return False
             reach = self.radius + self.other_radius
             return x * x + y * y + z * z > reach * reach
-        u = m[0] * x + m[3] * y + m[6] * z
+        u = m[0] * x + m[3] * y + m[6] * z  # into the other geom's frame
         v = m[1] * x + m[4] * y + m[7] * z
         w = m[2] * x + m[5] * y + m[8] * z
         if self.plane:  # height above the plane (its z axis)
@@ -365,7 +364,7 @@ class _PairGroup:
 
 def _pair_groups(model: mujoco.MjModel, data: mujoco.MjData, pairs: list[tuple[int, int]], reach: float) -> list[_PairGroup]:
     """Group the pairs by (weld of the moving geom, other geom); each group's sphere holds its moving geoms
-    grown by ``reach``, in the weld's frame."""
+    grown by ``reach``."""
     mujoco.mj_kinematics(model, data)
     weld = model.body_weldid[model.geom_bodyid]
     by_key: dict[tuple[int, int], list[tuple[int, int]]] = {}
@@ -373,13 +372,13 @@ def _pair_groups(model: mujoco.MjModel, data: mujoco.MjData, pairs: list[tuple[i
         moving, other = (a, b) if weld[a] != 0 else (b, a)
         by_key.setdefault((int(weld[moving]), other), []).append((row, moving))
     groups = []
-    for (body, other), members in by_key.items():
+    for (_, other), members in by_key.items():
         rows = [row for row, _ in members]
-        moving = [geom for _, geom in members]
-        rotation, origin = data.xmat[body].reshape(3, 3), data.xpos[body]
-        local = (data.geom_xpos[moving] - origin) @ rotation  # geom centres in the weld's frame
-        center = local.mean(axis=0)
+        moving = np.array([geom for _, geom in members])
+        centres = data.geom_xpos[moving]  # rigid with each other: any configuration gives their offsets
+        anchor = int(moving[np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1))])
         bounds = model.geom_rbound[moving]
-        radius = float(np.max(np.linalg.norm(local - center, axis=1) + bounds)) if np.all(bounds > 0.0) else np.inf
-        groups.append(_PairGroup(rows, model, data, int(body), center, radius + reach, int(other)))
+        offsets = np.linalg.norm(centres - data.geom_xpos[anchor], axis=1)
+        radius = float(np.max(offsets + bounds)) if np.all(bounds > 0.0) else np.inf
+        groups.append(_PairGroup(rows, model, data, anchor, radius + reach, int(other)))
     return groups

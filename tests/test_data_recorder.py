@@ -171,7 +171,15 @@ def test_two_recorders_cannot_write_the_same_file(tmp_path):
         first.close()
 
 
-def test_ctrl_c_during_an_append_is_delivered_after_it():
+@pytest.fixture
+def ctrl_c_raises():
+    """Python's Ctrl+C handler, whatever this process inherited (a shell's background job starts with SIGINT ignored)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_ctrl_c_during_an_append_is_delivered_after_it(ctrl_c_raises):
     seen = []
     with pytest.raises(KeyboardInterrupt), _signals_held():
         signal.raise_signal(signal.SIGINT)
@@ -195,7 +203,13 @@ def _recording(path: Path, max_fr: str = "0") -> subprocess.Popen[str]:
         [sys.executable, "-m", "mjteleop", "lift", "--device", "scripted", "--render", "none", "--episodes", "1000",
          "--max-fr", max_fr, "--out", str(path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "MUJOCO_GL": "egl"},
+        preexec_fn=_ctrl_c_by_default,
     )
+
+
+def _ctrl_c_by_default() -> None:
+    """In the child: SIGINT at its default, as from a terminal, even where the test run's own is ignored (nohup, &)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _wait_for_kept(proc: subprocess.Popen[str], kept: int) -> int:

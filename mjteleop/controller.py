@@ -24,6 +24,7 @@ from mjteleop.sim.actuation import (
 )
 from mjteleop.sim.arm import Arm, ArmSpecError, actuator_joints, chain_joints, gripper_candidates, joint_actuators, name2id
 from mjteleop.sim.gripper import infer_open_ends, parse_open_ends
+from mjteleop.sim.native import drive_tendons
 from mjteleop.sim.robot import hand_geoms
 
 log = logging.getLogger("mjteleop")
@@ -82,15 +83,8 @@ class TeleopController:
         self.gravity_compensation = gravity_compensation
         self.gains = gains
         notes: list[str] = []
-        frame_body = _frame_body(model, site, body)
-        chain = chain_joints(model, frame_body)
-        if joints is None:
-            actuators = joint_actuators(model, chain)
-            joint_ids = chain[actuators >= 0]
-            if joint_ids.size == 0:
-                raise ArmSpecError(f"no actuated hinge or slide joint moves the end effector {site or body!r}")
-        else:
-            joint_ids = np.array([name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
+        chain = chain_joints(model, _frame_body(model, site, body))
+        joint_ids = arm_joint_ids(model, site, body=body, joints=joints)
         held = [int(j) for j in chain if j not in set(joint_ids.tolist())]
         for j in held:
             why = "has no actuator" if joint_actuators(model, np.array([j]))[0] < 0 else "is not one of the arm joints"
@@ -115,6 +109,9 @@ class TeleopController:
         )
         self.gripper_ids = grippers
         self.driver_type = driver_type(model, self.arm)
+        self.native = self.driver_type is TorqueDriver and gains.driver == "native" and drive_tendons(model, self.arm) is not None
+        if gains.driver == "native" and not self.native:  # what runs, as recordings store it
+            self.gains = replace(gains, driver="python")
         key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, home_key)
         if home_qpos is not None:
             home = np.asarray(home_qpos, dtype=float)
@@ -267,9 +264,11 @@ class TeleopController:
         joints = ", ".join(model.joint(j).name for j in arm.joint_ids)
         actuators = ", ".join(model.actuator(a).name or f"#{a}" for a in arm.actuator_ids)
         if self.driver_type is TorqueDriver:
+            how = ("run by MuJoCo's actuators on drive tendons, the Python PD where a motor may saturate" if self.native
+                   else "in Python every physics step")
             drive = (
                 f"torque motors ({actuators}): joint PD at {self.gains.frequency:g} Hz, damping ratio "
-                f"{self.gains.damping_ratio:g}, with gravity compensation"
+                f"{self.gains.damping_ratio:g}, with gravity compensation, {how}"
             )
         else:
             if not self.gravity_compensation:
@@ -303,6 +302,19 @@ class TeleopController:
             lines.append(f"  obstacle avoidance: {len(hand)} hand geoms")
         lines += [f"  note: {n}" for n in notes]
         return "\n".join(lines)
+
+
+def arm_joint_ids(model: mujoco.MjModel, site: str | None = None, *, body: str | None = None,
+                  joints: Sequence[str] | None = None) -> np.ndarray:
+    """The arm joints :class:`TeleopController` drives: ``joints`` by name, else the actuated hinge and
+    slide joints from the end effector's body to the world."""
+    if joints is not None:
+        return np.array([name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints], dtype=int)
+    chain = chain_joints(model, _frame_body(model, site, body))
+    joint_ids = chain[joint_actuators(model, chain) >= 0]
+    if joint_ids.size == 0:
+        raise ArmSpecError(f"no actuated hinge or slide joint moves the end effector {site or body!r}")
+    return joint_ids
 
 
 def _frame_body(model: mujoco.MjModel, site: str | None, body: str | None) -> int:

@@ -9,7 +9,7 @@ import numpy as np
 
 from mjteleop.errors import MjteleopError
 from mjteleop.command import Command
-from mjteleop.controller import TeleopController
+from mjteleop.controller import TeleopController, arm_joint_ids
 from mjteleop.ik.pose_target import Leash, Workspace
 from mjteleop.ik.solver import IKSettings
 from mjteleop.osc import PANDA_INIT_QPOS, OSCController
@@ -17,6 +17,7 @@ from mjteleop.osc.dynamics import with_robosuite_dynamics
 from mjteleop.sim.actuation import JointDriver, PDGains, TorqueDriver
 from mjteleop.sim.arm import actuator_joints
 from mjteleop.sim.bundled import bundled_scene
+from mjteleop.sim.native import native_scene
 from mjteleop.sim.robot import PANDA, Robot
 from mjteleop.sim.scene import Scene
 from mjteleop.tasks import TASKS, Task, TaskParams
@@ -84,6 +85,9 @@ class TeleopEnv:
         self.scene = scene if scene is not None else bundled_scene(task_cls.scene)
         if controller == "osc":  # robosuite's Panda dynamics too, so its actions move our arm as far as robosuite's
             self.scene = with_robosuite_dynamics(self.scene)
+        if controller == "ik" and gains.driver == "native":  # a run-time model whose actuators run the joint PD
+            joints = arm_joint_ids(self.scene.model, robot.tcp_site, joints=robot.joints)
+            self.scene = native_scene(self.scene, joints)
         self.model, self.data = self.scene.model, self.scene.data
         self.robot = robot
         self.control_dt = 1.0 / control_hz

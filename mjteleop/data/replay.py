@@ -296,10 +296,18 @@ def rebuild_env(settings: dict, scene: Scene, where: str, controller: str | None
             control_hz=float(settings["control_freq"]),
             ik_settings=IKSettings(**settings["ik_settings"]),
             leash=Leash(**settings["leash"]),
-            gains=PDGains(**settings["gains"]) if "gains" in settings else PDGains(saturation="clip"),  # older files clip
+            gains=recorded_gains(settings),
             controller=controller or recorded_controller(settings) or "ik",
         )
     except MjteleopError as exc:
         raise DataError(f"{where}: cannot rebuild the environment ({exc})") from exc
     except (KeyError, TypeError, ValueError) as exc:
         raise DataError(f"{where}: the stored controller settings do not fit this mjteleop ({exc!r})") from exc
+
+
+def recorded_gains(settings: dict) -> PDGains:
+    """The torque PD a file was recorded with: files before "driver" ran it in Python every physics step,
+    files before "gains" also clipped each motor alone."""
+    if "gains" not in settings:
+        return PDGains(saturation="clip", driver="python")
+    return PDGains(**{"driver": "python", **settings["gains"]})

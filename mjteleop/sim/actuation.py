@@ -19,6 +19,7 @@ from mjteleop.errors import MjteleopError
 from mjteleop.sim.arm import Arm, subtree
 
 POSITION, MOTOR, OTHER = "position servo", "torque motor", "other"
+DRIVERS = ("native", "python")  # how torque motors get their joint PD: MuJoCo's actuators, or Python each physics step
 
 
 class ActuationError(MjteleopError):
@@ -67,10 +68,13 @@ class PDGains:
     frequency: float = 8.0  # Hz
     damping_ratio: float = 1.0
     saturation: str = "scale"
+    driver: str = "native"  # "native": MuJoCo's actuators run the PD (mjteleop.sim.native); "python": every physics step in Python
 
     def __post_init__(self) -> None:
         if self.saturation not in ("scale", "clip"):
             raise ActuationError(f'saturation is "scale" or "clip", not {self.saturation!r}')
+        if self.driver not in DRIVERS:
+            raise ActuationError(f'driver is "native" or "python", not {self.driver!r}')
 
 
 class JointDriver(abc.ABC):
@@ -374,7 +378,13 @@ def make_driver(
     gripper_actuators: Sequence[int] | None = None,
     gripper_ctrl: Sequence[tuple[float, float]] | None = None,
 ) -> JointDriver:
-    """The driver for the arm's actuators (see :func:`driver_type`); ``gripper_ctrl`` is (open, closed) per gripper."""
+    """The driver for the arm's actuators (see :func:`driver_type`); ``gripper_ctrl`` is (open, closed) per gripper.
+    Torque motors get the native driver when ``gains`` ask for it and the model has its tendons
+    (:func:`mjteleop.sim.native.native_model`), else the Python PD."""
+    from mjteleop.sim.native import NativeTorqueDriver, drive_tendons
+
+    if gains.driver == "native" and drive_tendons(model, arm) is not None:  # a run-time model of native_model()
+        return NativeTorqueDriver(model, data, arm, substeps, gains, gripper_actuators, gripper_ctrl)
     if driver_type(model, arm) is TorqueDriver:
         return TorqueDriver(model, data, arm, substeps, gains, gripper_actuators, gripper_ctrl)
     return PositionServoDriver(model, data, arm, substeps, gravity_compensation, gripper_actuators, gripper_ctrl)

@@ -1,26 +1,40 @@
 """Core benchmark for Lift: full teleop loop vs bare physics, IK solve time, startup, memory.
 
-Run: python benchmarks/bench_core.py [--steps N]. Prints a table and the ratios the project
-tracks (goals on this 2-core machine: loop/physics >= 0.7, first step < 0.5 s, RSS < 200 MB),
-next to robosuite 1.5.2's Lift here (about 170 control steps/s, 1.1 s to build, 760 MB).
+Run: python benchmarks/bench_core.py [--steps N] [--repeats N] [--robosuite-steps N]. In one run, for
+the bundled Panda and gym-hil 0.1.14's torque Panda (+ 2F-85), each with the native torque driver
+(mjteleop.sim.native, the default) and today's Python one: the full loop's control steps per
+second, the bare-physics floor of the same motion (25 mj_step per control step with the controls
+the loop wrote, and with the native driver its tendon coefficients set untimed before each control
+step, on the same run-time model), their ratio (goal >= 0.8), the IK's share, and where the rest of
+a control step goes; then robosuite 1.5.2's Lift in its side environment (mujoco 3.9) and our
+ratio to it (goal >= 8x); then startup and memory (goals: first step < 0.5 s, RSS < 200 MB).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from mjteleop.devices.scripted import ScriptedExpert
-from mjteleop.env import TeleopEnv
-from table import print_table  # benchmarks/table.py, beside this script
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from bench_osc_speed import robosuite as robosuite_rate  # noqa: E402  beside this script
+from side_env import GYM_HIL  # noqa: E402
+from table import print_table  # noqa: E402  benchmarks/table.py, beside this script
 
-ROBOSUITE = {"steps_per_s": 170.0, "build_s": 1.1, "rss_mb": 760.0}
+from mjteleop.devices.scripted import ScriptedExpert  # noqa: E402
+from mjteleop.env import TeleopEnv  # noqa: E402
+from mjteleop.sim.actuation import PDGains  # noqa: E402
+from mjteleop.sim.compose import RobotOptions, task_scene  # noqa: E402
+from mjteleop.sim.native import NativeTorqueDriver  # noqa: E402
+
+ROBOSUITE = {"build_s": 1.1, "rss_mb": 760.0}
 
 # Runs in a fresh interpreter: time from process start to the first control step, and peak RSS.
 CHILD = r"""
@@ -99,6 +113,7 @@ def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray]
     step2 = mujoco.mj_step2
     mujoco.mj_step, mujoco.mj_step2 = recording_step, recording_step2
     controls, current = [], None
+    driver = env.driver
     try:
         for seed, action in trace:
             if seed != current:
@@ -106,7 +121,8 @@ def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray]
                 current = seed
             written.clear()
             env.step(action)
-            controls.append((seed, np.array(written)))
+            coef = driver._coef.copy() if isinstance(driver, NativeTorqueDriver) else None
+            controls.append((seed, np.array(written), coef))
     finally:
         mujoco.mj_step, mujoco.mj_step2 = step, step2
     return controls
@@ -115,17 +131,20 @@ def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray]
 def bare_physics(env: TeleopEnv, controls: list) -> float:
     """The floor: the same episodes' motion as 25 mj_step per control step, controls precomputed.
 
-    Each physics step gets the controls the full loop wrote before it (the torque PD's output, or
-    the servos' ramped targets), with no IK, no device and no driver, so contacts and motion are
-    the same.
+    Each physics step gets the controls the full loop wrote before it (the Python torque PD's output,
+    the native driver's ramp with its tendons as the loop set them, or the servos' ramped targets),
+    with no IK, no device and no driver, so contacts and motion are the same.
     """
     model, data = env.model, env.data
     current = None
     elapsed = 0.0
-    for seed, ctrls in controls:
+    driver = env.driver
+    for seed, ctrls, coef in controls:
         if seed != current:
             env.reset(seed)
             current = seed
+        if coef is not None:  # the native driver's tendons for this control step (untimed)
+            driver._coef[:] = coef
         start = time.perf_counter()
         for ctrl in ctrls:
             data.ctrl[:] = ctrl
@@ -142,34 +161,114 @@ def startup() -> dict[str, float]:
     return {"first_step_s": result["first_step"] - start, "rss_mb": result["rss_mb"]}
 
 
+def hil_env(gains: PDGains) -> TeleopEnv:
+    """gym-hil 0.1.14's torque Panda + 2F-85 in Lift, as ``--robot-xml .../panda.xml --ee-site pinch`` builds it."""
+    xml = GYM_HIL.extracted() / "gym_hil" / "assets" / "panda.xml"
+    scene, robot, _ = task_scene("lift", RobotOptions(robot_xml=str(xml), ee_site="pinch"))
+    return TeleopEnv("lift", robot=robot, scene=scene, gains=gains)
+
+
+def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
+    """Microseconds per control step of the loop's parts (device, IK, driver setup, observations), from one
+    instrumented run (the timers cost a little; the timed runs have none)."""
+    totals = {"device": 0.0, "IK solve": 0.0, "driver begin": 0.0, "observations": 0.0}
+    wrap = [(env.ik.solver, "solve", "IK solve"), (env.driver, "begin", "driver begin"), (env, "_observe", "observations")]
+    originals = []
+    for owner, name, key in wrap:
+        original = getattr(owner, name)
+        originals.append((owner, name, original))
+
+        def timed(*args, _original=original, _key=key):
+            start = time.perf_counter()
+            result = _original(*args)
+            totals[_key] += time.perf_counter() - start
+            return result
+
+        setattr(owner, name, timed)
+    device = ScriptedExpert("lift", seed=0)
+    obs, seed = env.reset(0), 0
+    device.reset()
+    action = np.zeros(7)
+    try:
+        for _ in range(steps):
+            start = time.perf_counter()
+            command = device.read(obs)
+            totals["device"] += time.perf_counter() - start
+            action[:6] = command.twist
+            action[6] = command.gripper
+            obs = env.step(action)
+            if env.success() or env.steps >= env.task.horizon:
+                seed += 1
+                obs = env.reset(seed)
+                device.reset()
+    finally:
+        for owner, name, _ in originals:
+            delattr(owner, name)  # the instance attribute set above: back to the class's method
+    return {key: value / steps * 1e6 for key, value in totals.items()}
+
+
+def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str, ...]], float]:
+    """Rows for one robot and driver: loop, floor, ratio, IK, the rest of a control step; returns the loop rate too."""
+    env = make()
+    loop_runs = [full_loop(env, steps) for _ in range(repeats)]
+    best = max(range(repeats), key=lambda i: loop_runs[i][0])
+    loop, ik, trace = loop_runs[best]
+    controls = physics_controls(env, trace)
+    floor = max(bare_physics(env, controls) for _ in range(repeats))
+    parts = breakdown(env, min(steps, 500))
+    per_step = 1e6 / loop
+    physics = 1e6 / floor
+    ik_mean = float(np.mean(ik))
+    rest = per_step - physics - ik_mean
+    driver = env.driver
+    scaled = (f"; PD scaled down in {driver.scaled_steps / max(driver.control_steps, 1):.0%} of control steps"
+              if isinstance(driver, NativeTorqueDriver) else "")
+    rows = [
+        (f"{label}: full loop", f"{loop:,.0f} steps/s", f"{per_step:.0f} us per control step{scaled}"),
+        (f"{label}: bare physics", f"{floor:,.0f} steps/s", f"{physics:.0f} us (same motion, controls precomputed)"),
+        (f"{label}: loop / bare physics", f"{loop / floor:.2f}", "goal >= 0.8"),
+        (f"{label}: same, without the IK solve", f"{physics / (per_step - ik_mean):.2f}",
+         f"IK {ik_mean:.0f} us mean, {np.median(ik):.0f} median, {np.percentile(ik, 99):.0f} p99"),
+        (f"{label}: rest of a control step", f"{rest:.0f} us",
+         ", ".join(f"{key} {value:.0f}" for key, value in parts.items() if key != "IK solve") + " us"),
+    ]
+    return rows, loop
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=3000)
-    parser.add_argument("--repeats", type=int, default=3, help="best of N runs for each rate")
+    parser.add_argument("--steps", type=int, default=1500)
+    parser.add_argument("--repeats", type=int, default=2, help="best of N runs for each rate")
+    parser.add_argument("--robosuite-steps", type=int, default=500, help="robosuite Lift steps timed (0: skip it)")
     args = parser.parse_args()
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
-    env = TeleopEnv("lift")
     t0 = time.perf_counter()
     TeleopEnv("lift")
     build = time.perf_counter() - t0
-    loop_runs = [full_loop(env, args.steps) for _ in range(args.repeats)]
-    loop = max(rate for rate, _, _ in loop_runs)
-    ik = np.concatenate([times for _, times, _ in loop_runs])
-    controls = physics_controls(env, loop_runs[0][2])
-    floor = max(bare_physics(env, controls) for _ in range(args.repeats))
+    rows, rates = [], {}
+    robots = [
+        ("bundled Panda, native", lambda: TeleopEnv("lift")),
+        ("bundled Panda, Python PD", lambda: TeleopEnv("lift", gains=PDGains(driver="python"))),
+        ("gym-hil Panda, native", lambda: hil_env(PDGains())),
+        ("gym-hil Panda, Python PD", lambda: hil_env(PDGains(driver="python"))),
+    ]
+    for label, make in robots:
+        more, rates[label] = measure(label, make, args.steps, args.repeats)
+        rows += more
+    if args.robosuite_steps:
+        robosuite = robosuite_rate(args.robosuite_steps, 200)
+        rows.append(("robosuite 1.5.2 Lift, OSC_POSE (side env, mujoco 3.9)", f"{robosuite:,.0f} steps/s", "same machine, same run"))
+        for label in ("bundled Panda, native", "gym-hil Panda, native"):
+            rows.append((f"{label} / robosuite", f"{rates[label] / robosuite:.1f}x", "goal >= 8x"))
     start = min((startup() for _ in range(args.repeats)), key=lambda r: r["first_step_s"])
-
-    rows = [
-        ("full loop (scripted + IK + physics)", f"{loop:,.0f} steps/s", f"{loop / ROBOSUITE['steps_per_s']:.1f}x robosuite"),
-        ("bare physics, 25 mj_step calls", f"{floor:,.0f} steps/s", "same motion, controls precomputed"),
-        ("loop / bare physics", f"{loop / floor:.2f}", "goal >= 0.7"),
-        ("IK solve, median", f"{np.median(ik):.0f} us", ""),
-        ("IK solve, p99", f"{np.percentile(ik, 99):.0f} us", ""),
+    rows += [
         ("build TeleopEnv('lift')", f"{build * 1e3:.0f} ms", f"robosuite {ROBOSUITE['build_s']:.1f} s"),
         ("process start -> first control step", f"{start['first_step_s']:.2f} s", "goal < 0.5 s"),
         ("peak RSS (2000 steps)", f"{start['rss_mb']:.0f} MB", f"goal < 200 MB; robosuite {ROBOSUITE['rss_mb']:.0f} MB"),
     ]
-    print_table("Lift, bundled Panda", rows)
+    print_table("Lift, scripted expert, headless", rows)
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())} ({os.cpu_count()} cores)")
 
 
 if __name__ == "__main__":

@@ -82,12 +82,14 @@ def test_a_saturated_torque_pd_keeps_its_direction():
 
     The PD part is scaled for all joints together until the first motor is at its limit, so the
     torque beyond gravity stays parallel to the PD's; MuJoCo's joint-by-joint clipping did not.
+    (The Python driver, whose controls are the torques; the native driver's twin is in test_sim_native.py.)
     """
     from mjteleop.env import TeleopEnv
+    from mjteleop.sim.actuation import PDGains
 
     scene, robot, _ = task_scene("lift", RobotOptions(robot_xml=robosuite_arm("kinova3"), gripper_xml=hil_gripper(),
                                                       ee_site="pinch"))
-    env = TeleopEnv("lift", robot=robot, scene=scene)
+    env = TeleopEnv("lift", robot=robot, scene=scene, gains=PDGains(driver="python"))
     env.reset(0)
     model, data, arm, driver = env.model, env.data, env.arm, env.controller.driver
     mujoco.mj_forward(model, data)

@@ -219,6 +219,14 @@ class NativeTorqueDriver(TorqueDriver):
             mujoco.mj_step(model, data)
         self._next = self.substeps
 
+    def advance(self) -> None:
+        """Write the next precomputed row of controls (the ramp's end, still, once it is over)."""
+        if self._next < self.substeps:
+            self._set_ctrl(self._rows_ctrl[self._next])
+            self._next += 1
+        else:
+            self._write(self._ramp[-1], self._still)
+
     def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
         np.multiply(velocity, self._lead, out=self._tmp)
         self._tmp += targets

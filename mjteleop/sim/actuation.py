@@ -297,7 +297,8 @@ class TorqueDriver(JointDriver):
         self._tau = np.zeros(arm.dof)
         self._tmp = np.zeros(arm.dof)
         self._full = np.zeros((model.nv, model.nv))
-        self._block = np.ix_(arm.dof_adr, arm.dof_adr)
+        dofs = _view(np.arange(model.nv), arm.dof_adr)  # a contiguous run of dofs: a slice, not a copy by index
+        self._block = (slice(dofs[0], dofs[-1] + 1),) * 2 if dofs is not None else np.ix_(arm.dof_adr, arm.dof_adr)
         # Views into data where the arm's entries are contiguous (the usual case): no copies per substep.
         self._qpos = _view(data.qpos, arm.qpos_adr)
         self._qvel = _view(data.qvel, arm.dof_adr)

@@ -27,7 +27,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from mjteleop.sim.actuation import MOTOR, PDGains, TorqueDriver, actuator_kind
+from mjteleop.sim.actuation import MOTOR, PDGains, TorqueDriver, _view, actuator_kind
 from mjteleop.sim.arm import Arm, joint_actuators, subtree
 from mjteleop.sim.scene import Scene
 
@@ -41,10 +41,10 @@ def add_native_drive(spec: mujoco.MjSpec, joints: Sequence[str], actuators: Sequ
     per joint) on those tendons so the compiled model has room for their moment arms (the driver puts
     them back on their joints until it runs), and gravcomp on every body the arm moves (MuJoCo
     computes gravcomp only for models compiled with some; the driver turns it on and off)."""
-    for k in range(len(joints)):
+    for k in range(len(joints)):  # tendon k: column k of a lower-triangular factor, so joints k.. only
         tendon = spec.add_tendon(name=DRIVE_TENDON.format(k))
-        for i, joint in enumerate(joints):
-            tendon.wrap_joint(joint, 1.0 if i == k else 0.0)
+        for i, joint in enumerate(joints[k:]):
+            tendon.wrap_joint(joint, 1.0 if i == 0 else 0.0)
     for k, index in enumerate(actuators):
         actuator = spec.actuators[index]
         actuator.trntype = mujoco.mjtTrn.mjTRN_TENDON
@@ -124,15 +124,16 @@ def drive_tendons(model: mujoco.MjModel, arm: Arm) -> np.ndarray | None:
     ids = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_TENDON, DRIVE_TENDON.format(k)) for k in range(arm.dof)])
     if np.any(ids < 0):
         return None
-    first = int(model.tendon_adr[ids[0]])
+    n = arm.dof
+    adr = int(model.tendon_adr[ids[0]])
     for k, tendon in enumerate(ids):
-        adr, num = int(model.tendon_adr[tendon]), int(model.tendon_num[tendon])
-        if num != arm.dof or adr != first + k * arm.dof:
+        if int(model.tendon_adr[tendon]) != adr or int(model.tendon_num[tendon]) != n - k:
             return None
-        wraps = slice(adr, adr + num)
-        if np.any(model.wrap_type[wraps] != int(mujoco.mjtWrap.mjWRAP_JOINT)) or not np.array_equal(model.wrap_objid[wraps], arm.joint_ids):
+        wraps = slice(adr, adr + n - k)
+        if np.any(model.wrap_type[wraps] != int(mujoco.mjtWrap.mjWRAP_JOINT)) or not np.array_equal(model.wrap_objid[wraps], arm.joint_ids[k:]):
             return None
-    if model.ngravcomp == 0 or model.nJmom < arm.dof * arm.dof:  # gravcomp computed; room for the tendons' moment arms
+        adr += n - k
+    if model.ngravcomp == 0 or model.nJmom < n * (n + 1) // 2:  # gravcomp computed; room for the tendons' moment arms
         return None
     return ids
 
@@ -165,7 +166,9 @@ class NativeTorqueDriver(TorqueDriver):
             raise ValueError("the model has no native drive tendons for this arm (native_model)")
         ids, n = arm.actuator_ids, arm.dof
         adr = int(model.tendon_adr[tendons[0]])
-        self._coef = model.wrap_prm[adr : adr + n * n].reshape(n, n)  # row k: tendon k's coefficient of each arm joint
+        self._coef = model.wrap_prm[adr : adr + n * (n + 1) // 2]  # tendon k's coefficients of joints k.., in order
+        self._upper = np.triu_indices(n)  # of W^T, in that order
+        self._lower = np.tril_indices(n, -1)
         joints = arm.joint_ids
         limited = model.jnt_actfrclimited[joints].astype(bool)
         self._torque_low = np.where(limited, model.jnt_actfrcrange[joints, 0], -np.inf)
@@ -185,6 +188,7 @@ class NativeTorqueDriver(TorqueDriver):
         model.actuator_forcelimited[ids] = 0
         self._chol = np.zeros((n, n))
         self._hold = np.zeros(model.nv)
+        self._hold_arm = _view(self._hold, arm.dof_adr)
         self._lead = self.kd / self.kp  # ctrl = W^T (q* + kd / kp * qd*)
         self._lead_velocity = np.zeros(n)
         self._rows = np.zeros((substeps, n))
@@ -233,11 +237,14 @@ class NativeTorqueDriver(TorqueDriver):
         self._set_ctrl(self._tmp @ self._chol)
 
     def _factor(self, scale: float) -> None:
-        """scale * M = W W^T (Cholesky); the tendons' coefficients are W's columns."""
-        np.copyto(self._chol, np.linalg.cholesky(self.inertia))
+        """scale * M = W W^T (Cholesky, W lower-triangular); the tendons' coefficients are W's columns."""
+        chol = self._chol
+        np.copyto(chol, self.inertia)
+        mujoco.mju_cholFactor(chol, 0.0)  # W in the lower triangle
+        chol.T[self._lower] = 0.0  # (the upper one keeps M's entries)
         if scale != 1.0:
-            self._chol *= np.sqrt(scale)
-        self._coef[:] = self._chol.T
+            chol *= np.sqrt(scale)
+        self._coef[:] = chol.T[self._upper]
         self.scale = scale
 
     def _first_step_scale(self, first: np.ndarray, velocity: np.ndarray) -> float:
@@ -246,15 +253,23 @@ class NativeTorqueDriver(TorqueDriver):
         model, data, arm = self.model, self.data, self.arm
         mujoco.mj_comVel(model, data)  # after _refresh_inertia's kinematics: the bias forces of this state
         mujoco.mj_rne(model, data, 0, self._hold)
-        hold = self._hold[arm.dof_adr]
-        q, qd = data.qpos[arm.qpos_adr], data.qvel[arm.dof_adr]
-        pd = self.inertia @ (self.kp * (first - q) + self.kd * (velocity - qd))
+        hold = self._hold_arm if self._hold_arm is not None else self._hold[arm.dof_adr]
+        q = self._qpos if self._qpos is not None else data.qpos[arm.qpos_adr]
+        qd = self._qvel if self._qvel is not None else data.qvel[arm.dof_adr]
+        error, tmp = self._acc, self._tmp
+        np.subtract(first, q, out=error)
+        error *= self.kp
+        np.subtract(velocity, qd, out=tmp)
+        tmp *= self.kd
+        error += tmp
+        pd = self.inertia @ error
         tau = hold + pd
-        if np.all(tau <= self._torque_high) and np.all(tau >= self._torque_low):
+        if (tau <= self._torque_high).all() and (tau >= self._torque_low).all():
             return 1.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            room = np.where(pd > 0, (self._torque_high - hold) / pd, np.where(pd < 0, (self._torque_low - hold) / pd, np.inf))
-        return float(np.clip(np.min(room), 0.0, 1.0))
+        room = np.full(pd.shape, np.inf)
+        np.divide(self._torque_high - hold, pd, out=room, where=pd > 0)
+        np.divide(self._torque_low - hold, pd, out=room, where=pd < 0)
+        return float(min(max(room.min(), 0.0), 1.0))
 
     # -- rewind -------------------------------------------------------------------------------
     def snapshot(self) -> tuple:
@@ -265,6 +280,6 @@ class NativeTorqueDriver(TorqueDriver):
         super().restore(base)
         self.inertia[:] = inertia
         self._chol[:] = chol
-        self._coef[:] = chol.T
+        self._coef[:] = chol.T[self._upper]
         self.scale = scale
         self._rows_ctrl[:] = rows

@@ -169,14 +169,14 @@ def hil_env(gains: PDGains) -> TeleopEnv:
 
 
 def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
-    """Microseconds per control step of the loop's parts (device, IK, driver setup, observations), from one
-    instrumented run (the timers cost a little; the timed runs have none)."""
-    totals = {"device": 0.0, "IK solve": 0.0, "driver begin": 0.0, "observations": 0.0}
-    wrap = [(env.ik.solver, "solve", "IK solve"), (env.driver, "begin", "driver begin"), (env, "_observe", "observations")]
-    originals = []
+    """Microseconds per control step of the loop's parts, from one instrumented run (its timers cost a little;
+    the timed runs have none): device, IK solve, the driver's per-control-step setup, the physics steps
+    (with their ctrl writes), observations, and the rest (env.step glue, success check, resets)."""
+    totals = {"device": 0.0, "IK solve": 0.0, "driver setup": 0.0, "physics": 0.0, "observations": 0.0}
+    wrap = [(env.ik.solver, "solve", "IK solve"), (env.driver, "begin", "driver setup"), (env.driver, "step", "physics"),
+            (env, "_observe", "observations")]
     for owner, name, key in wrap:
         original = getattr(owner, name)
-        originals.append((owner, name, original))
 
         def timed(*args, _original=original, _key=key):
             start = time.perf_counter()
@@ -189,6 +189,7 @@ def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
     obs, seed = env.reset(0), 0
     device.reset()
     action = np.zeros(7)
+    begin = time.perf_counter()
     try:
         for _ in range(steps):
             start = time.perf_counter()
@@ -202,8 +203,11 @@ def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
                 obs = env.reset(seed)
                 device.reset()
     finally:
-        for owner, name, _ in originals:
+        for owner, name, _ in wrap:
             delattr(owner, name)  # the instance attribute set above: back to the class's method
+    elapsed = time.perf_counter() - begin
+    totals["physics"] -= totals["driver setup"]  # step() calls begin()
+    totals["rest"] = elapsed - sum(totals.values())
     return {key: value / steps * 1e6 for key, value in totals.items()}
 
 
@@ -219,7 +223,6 @@ def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str,
     per_step = 1e6 / loop
     physics = 1e6 / floor
     ik_mean = float(np.mean(ik))
-    rest = per_step - physics - ik_mean
     driver = env.driver
     scaled = (f"; PD scaled down in {driver.scaled_steps / max(driver.control_steps, 1):.0%} of control steps"
               if isinstance(driver, NativeTorqueDriver) else "")
@@ -229,8 +232,8 @@ def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str,
         (f"{label}: loop / bare physics", f"{loop / floor:.2f}", "goal >= 0.8"),
         (f"{label}: same, without the IK solve", f"{physics / (per_step - ik_mean):.2f}",
          f"IK {ik_mean:.0f} us mean, {np.median(ik):.0f} median, {np.percentile(ik, 99):.0f} p99"),
-        (f"{label}: rest of a control step", f"{rest:.0f} us",
-         ", ".join(f"{key} {value:.0f}" for key, value in parts.items() if key != "IK solve") + " us"),
+        (f"{label}: one control step, instrumented", f"{sum(parts.values()):.0f} us",
+         ", ".join(f"{key} {value:.0f}" for key, value in parts.items()) + " us"),
     ]
     return rows, loop
 
@@ -243,7 +246,8 @@ def main() -> None:
     args = parser.parse_args()
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
-    t0 = time.perf_counter()
+    start = min((startup() for _ in range(args.repeats)), key=lambda r: r["first_step_s"])  # first: the child's peak
+    t0 = time.perf_counter()  # RSS must not start from this process's at fork
     TeleopEnv("lift")
     build = time.perf_counter() - t0
     rows, rates = [], {}
@@ -261,7 +265,6 @@ def main() -> None:
         rows.append(("robosuite 1.5.2 Lift, OSC_POSE (side env, mujoco 3.9)", f"{robosuite:,.0f} steps/s", "same machine, same run"))
         for label in ("bundled Panda, native", "gym-hil Panda, native"):
             rows.append((f"{label} / robosuite", f"{rates[label] / robosuite:.1f}x", "goal >= 8x"))
-    start = min((startup() for _ in range(args.repeats)), key=lambda r: r["first_step_s"])
     rows += [
         ("build TeleopEnv('lift')", f"{build * 1e3:.0f} ms", f"robosuite {ROBOSUITE['build_s']:.1f} s"),
         ("process start -> first control step", f"{start['first_step_s']:.2f} s", "goal < 0.5 s"),

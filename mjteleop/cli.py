@@ -95,7 +95,7 @@ def _task_command(args: argparse.Namespace) -> int:
             raise UsageError("--device mouse drives the bundled panda only; drop --robot/--robot-xml")
         env = TeleopEnv(args.task, scene=drag_target_scene(args.task), controller=args.controller)
     else:
-        env = TeleopEnv(args.task, robot=robot, scene=scene, controller=args.controller)
+        env = TeleopEnv(args.task, robot=robot, scene=scene, controller=args.controller, gains=_appended_gains(args))
     if not env.controller.gripper_ids:
         if not args.allow_no_gripper:
             raise UsageError(
@@ -158,6 +158,25 @@ def _policy(args: argparse.Namespace) -> Device:
     from mjteleop.devices.policy import make_policy
 
     return make_policy(args.policy, task=args.task, seed=args.seed)
+
+
+def _appended_gains(args: argparse.Namespace):
+    """The torque PD of the file --out appends to (files from before the native driver run the Python PD, and
+    its episodes must replay with the file's settings); the default PD for a new file or one that cannot be read."""
+    from mjteleop.sim.actuation import PDGains
+
+    if args.out is None or args.overwrite or not Path(args.out).is_file():
+        return PDGains()
+    from mjteleop.data.layout import open_file, read_settings
+    from mjteleop.data.replay import recorded_gains
+    from mjteleop.errors import MjteleopError
+
+    try:
+        with open_file(args.out) as f:
+            settings = read_settings(f) if "data" in f else None
+        return recorded_gains(settings) if settings is not None and "gains" in settings else PDGains()
+    except (MjteleopError, OSError, KeyError, TypeError, ValueError):
+        return PDGains()  # the recorder says what is wrong with the file
 
 
 def _recorder(args: argparse.Namespace, env: TeleopEnv, device: Device) -> HDF5Recorder | None:

@@ -128,8 +128,9 @@ def test_a_file_recorded_with_the_native_driver_replays_exactly_checks_and_merge
 
 
 def test_files_recorded_before_the_driver_setting_replay_exactly_with_the_python_pd(tmp_path, capsys):
-    """A file recorded with the Python PD, its settings stripped of "driver" as before today: replay
-    rebuilds the Python PD (divergence 0); the same file with "driver": "native" written in diverges."""
+    """A file recorded with the Python PD, whose settings read as before "driver" existed: a session
+    appends to it with the Python PD, replay rebuilds the Python PD (divergence 0); the same file with
+    "driver": "native" written in diverges."""
     path = tmp_path / "old.hdf5"
     env = TeleopEnv("lift", gains=PYTHON)
     recorder = HDF5Recorder(path, env, device="scripted")
@@ -137,13 +138,14 @@ def test_files_recorded_before_the_driver_setting_replay_exactly_with_the_python
         Session(env, ScriptedExpert("lift", seed=0), max_fr=0, recorder=recorder, log=io.StringIO()).run(2, seed=0)
     finally:
         recorder.close()
-    with h5py.File(path, "r+") as f:
+    with h5py.File(path, "r") as f:
         settings = json.loads(f["data"].attrs["mjteleop"])
-        del settings["gains"]["driver"]
-        f["data"].attrs["mjteleop"] = json.dumps(settings)
+    assert settings["gains"] == {"frequency": 8.0, "damping_ratio": 1.0, "saturation": "scale"}  # as before "driver"
+    assert record(path, episodes=1, seed=4) == 0  # a session appending to it runs the file's Python PD
     capsys.readouterr()
     assert main(["replay", str(path), "--render", "none"]) == 0
-    assert capsys.readouterr().out.strip().endswith("max state divergence: 0")
+    replayed = capsys.readouterr().out
+    assert replayed.count("max divergence 0 ") == 3 and replayed.strip().endswith("max state divergence: 0")
     changed = tmp_path / "changed.hdf5"
     changed.write_bytes(path.read_bytes())
     with h5py.File(changed, "r+") as f:

@@ -20,6 +20,7 @@ import numpy as np
 
 from mjteleop.data.atomic import AtomicFile, DiskFullError
 from mjteleop.data.check import file_problems, is_checked, mark_checked
+from mjteleop.data.replay import gains_settings
 from mjteleop.data.images import UPRIGHT, CameraRenderer, check_convention, image_key
 from mjteleop.data.layout import (
     ACTION_DIM,
@@ -83,7 +84,7 @@ def make_header(env: TeleopEnv, cameras: Sequence[str] = (), image_size: int = 8
         "controller": controller,
         "ik_settings": asdict(env.ik.solver.settings),
         "leash": asdict(env.ik.target.leash),
-        "gains": asdict(env.controller.gains),  # the torque PD (and how it saturates)
+        "gains": gains_settings(env.controller.gains),  # the torque PD (how it saturates, which driver runs it)
         "look": look_of(env.model),  # which look made the images (mjteleop.sim.looks)
     }
     env_args = robosuite_env.env_args(env.task.name, control_freq, env.task.horizon, camera_kwargs(cameras, image_size))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Protocol, TextIO
 
@@ -303,6 +303,15 @@ def rebuild_env(settings: dict, scene: Scene, where: str, controller: str | None
         raise DataError(f"{where}: cannot rebuild the environment ({exc})") from exc
     except (KeyError, TypeError, ValueError) as exc:
         raise DataError(f"{where}: the stored controller settings do not fit this mjteleop ({exc!r})") from exc
+
+
+def gains_settings(gains: PDGains) -> dict:
+    """What a file stores of its torque PD: "driver" only for the native one, so files recorded with the Python PD
+    read as the files from before the setting (a session may append to those)."""
+    stored = asdict(gains)
+    if gains.driver == "python":
+        del stored["driver"]
+    return stored
 
 
 def recorded_gains(settings: dict) -> PDGains:

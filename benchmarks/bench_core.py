@@ -58,11 +58,11 @@ print(json.dumps({"first_step": first, "rss_mb": resource.getrusage(resource.RUS
 """
 
 
-def full_loop(env: TeleopEnv, steps: int) -> tuple[float, np.ndarray, list]:
+def full_loop(env: TeleopEnv, steps: int) -> tuple[float, float, np.ndarray, list]:
     """Scripted device + IK + physics + success check, episodes back to back.
 
-    Returns the rate, the IK solve times, and per control step the (episode seed, action) so the
-    physics floor can replay the same motion.
+    Returns the rate by the wall clock and by this process's CPU time, the IK solve times, and per
+    control step the (episode seed, action) so the physics floor can replay the same motion.
     """
     solver = env.ik.solver
     solve = solver.solve
@@ -80,7 +80,7 @@ def full_loop(env: TeleopEnv, steps: int) -> tuple[float, np.ndarray, list]:
     action = np.zeros(7)
     trace = []
     solver.solve = timed_solve
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for _ in range(steps):
         command = device.read(obs)
         action[:6] = command.twist
@@ -91,9 +91,9 @@ def full_loop(env: TeleopEnv, steps: int) -> tuple[float, np.ndarray, list]:
             seed += 1
             obs = env.reset(seed)
             device.reset()
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
     solver.solve = solve
-    return steps / elapsed, np.array(ik_times) * 1e6, trace
+    return steps / elapsed, steps / cpu, np.array(ik_times) * 1e6, trace
 
 
 def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray]]:
@@ -128,7 +128,7 @@ def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray]
     return controls
 
 
-def bare_physics(env: TeleopEnv, controls: list) -> float:
+def bare_physics(env: TeleopEnv, controls: list) -> tuple[float, float]:
     """The floor: the same episodes' motion as 25 mj_step per control step, controls precomputed.
 
     Each physics step gets the controls the full loop wrote before it (the Python torque PD's output,
@@ -137,7 +137,7 @@ def bare_physics(env: TeleopEnv, controls: list) -> float:
     """
     model, data = env.model, env.data
     current = None
-    elapsed = 0.0
+    elapsed = cpu = 0.0
     driver = env.driver
     for seed, ctrls, coef in controls:
         if seed != current:
@@ -145,12 +145,13 @@ def bare_physics(env: TeleopEnv, controls: list) -> float:
             current = seed
         if coef is not None:  # the native driver's tendons for this control step (untimed)
             driver._coef[:] = coef
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         for ctrl in ctrls:
             data.ctrl[:] = ctrl
             mujoco.mj_step(model, data)
         elapsed += time.perf_counter() - start
-    return len(controls) / elapsed
+        cpu += time.process_time() - cpu_start
+    return len(controls) / elapsed, len(controls) / cpu
 
 
 def startup() -> dict[str, float]:
@@ -214,11 +215,17 @@ def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
 def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str, ...]], float]:
     """Rows for one robot and driver: loop, floor, ratio, IK, the rest of a control step; returns the loop rate too."""
     env = make()
-    loop_runs = [full_loop(env, steps) for _ in range(repeats)]
-    best = max(range(repeats), key=lambda i: loop_runs[i][0])
-    loop, ik, trace = loop_runs[best]
+    trace = full_loop(env, steps)[3]  # the loop is deterministic: every run has this trace
     controls = physics_controls(env, trace)
-    floor = max(bare_physics(env, controls) for _ in range(repeats))
+    loops, floors, ik = [], [], []
+    for _ in range(repeats):  # interleaved, so a busy moment of the machine slows both
+        wall, cpu, times, _ = full_loop(env, steps)
+        loops.append((wall, cpu))
+        ik.append(times)
+        floors.append(bare_physics(env, controls))
+    loop, loop_cpu = max(w for w, _ in loops), max(c for _, c in loops)
+    floor, floor_cpu = max(w for w, _ in floors), max(c for _, c in floors)
+    ik = np.concatenate(ik)
     parts = breakdown(env, min(steps, 500))
     per_step = 1e6 / loop
     physics = 1e6 / floor
@@ -229,7 +236,7 @@ def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str,
     rows = [
         (f"{label}: full loop", f"{loop:,.0f} steps/s", f"{per_step:.0f} us per control step{scaled}"),
         (f"{label}: bare physics", f"{floor:,.0f} steps/s", f"{physics:.0f} us (same motion, controls precomputed)"),
-        (f"{label}: loop / bare physics", f"{loop / floor:.2f}", "goal >= 0.8"),
+        (f"{label}: loop / bare physics", f"{loop / floor:.2f}", f"goal >= 0.8; by CPU time {loop_cpu / floor_cpu:.2f}"),
         (f"{label}: same, without the IK solve", f"{physics / (per_step - ik_mean):.2f}",
          f"IK {ik_mean:.0f} us mean, {np.median(ik):.0f} median, {np.percentile(ik, 99):.0f} p99"),
         (f"{label}: one control step, instrumented", f"{sum(parts.values()):.0f} us",
@@ -240,8 +247,8 @@ def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str,
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=1500)
-    parser.add_argument("--repeats", type=int, default=2, help="best of N runs for each rate")
+    parser.add_argument("--steps", type=int, default=600)
+    parser.add_argument("--repeats", type=int, default=3, help="best of N interleaved runs for each rate")
     parser.add_argument("--robosuite-steps", type=int, default=500, help="robosuite Lift steps timed (0: skip it)")
     args = parser.parse_args()
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

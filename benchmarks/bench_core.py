@@ -96,9 +96,9 @@ def full_loop(env: TeleopEnv, steps: int) -> tuple[float, float, np.ndarray, lis
     return steps / elapsed, steps / cpu, np.array(ik_times) * 1e6, trace
 
 
-def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray]]:
-    """The controls the full loop wrote before each physics step of ``trace`` (one untimed replay)."""
-    model, data = env.model, env.data
+def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray, np.ndarray | None]]:
+    """The controls the full loop wrote before each physics step of ``trace`` (one untimed replay), and the
+    native driver's tendon coefficients of each control step."""
     written: list[np.ndarray] = []
     step = mujoco.mj_step
 
@@ -212,7 +212,7 @@ def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
     return {key: value / steps * 1e6 for key, value in totals.items()}
 
 
-def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str, ...]], float]:
+def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str, ...]], float, float]:
     """Rows for one robot and driver: loop, floor, ratio, IK, the rest of a control step; returns the loop rate too."""
     env = make()
     trace = full_loop(env, steps)[3]  # the loop is deterministic: every run has this trace
@@ -242,7 +242,7 @@ def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str,
         (f"{label}: one control step, instrumented", f"{sum(parts.values()):.0f} us",
          ", ".join(f"{key} {value:.0f}" for key, value in parts.items()) + " us"),
     ]
-    return rows, loop
+    return rows, loop, floor
 
 
 def main() -> None:
@@ -257,7 +257,7 @@ def main() -> None:
     t0 = time.perf_counter()  # RSS must not start from this process's at fork
     TeleopEnv("lift")
     build = time.perf_counter() - t0
-    rows, rates = [], {}
+    rows, rates, floors = [], {}, {}
     robots = [
         ("bundled Panda, native", lambda: TeleopEnv("lift")),
         ("bundled Panda, Python PD", lambda: TeleopEnv("lift", gains=PDGains(driver="python"))),
@@ -265,8 +265,11 @@ def main() -> None:
         ("gym-hil Panda, Python PD", lambda: hil_env(PDGains(driver="python"))),
     ]
     for label, make in robots:
-        more, rates[label] = measure(label, make, args.steps, args.repeats)
+        more, rates[label], floors[label] = measure(label, make, args.steps, args.repeats)
         rows += more
+    for robot in ("bundled Panda", "gym-hil Panda"):  # the native model's physics costs a little more per mj_step
+        rows.append((f"{robot}: native loop / the Python PD's bare physics", f"{rates[robot + ', native'] / floors[robot + ', Python PD']:.2f}",
+                     "against the plain model's floor (its own motion)"))
     if args.robosuite_steps:
         robosuite = robosuite_rate(args.robosuite_steps, 200)
         rows.append(("robosuite 1.5.2 Lift, OSC_POSE (side env, mujoco 3.9)", f"{robosuite:,.0f} steps/s", "same machine, same run"))

@@ -14,10 +14,12 @@ joint by joint); Coriolis torques are left out. Nothing of this is in the record
 which keeps the plain torque motors that robosuite's controllers drive, and the actuator count
 and the physics state layout stay as they are.
 
-Where a motor may saturate, PDGains' "scale" (the PD part of all joints scaled together) cannot be
-written as MuJoCo actuators: a control step whose torques, predicted from the state at its start,
-come within :data:`SATURATION_MARGIN` of a limit runs today's Python PD on the plain motors instead
-(deterministically, so replay and rewind stay exact).
+Where a motor saturates, PDGains' "scale" (the PD part of all joints scaled together, recomputed
+every physics step) cannot be written as MuJoCo actuators: the scale the Python PD would take at a
+control step's first physics step (where saturation peaks: the ramp's velocity jumps there),
+computed from the state alone, scales the tendons (W by its square root) for the whole step, and
+later physics steps clip joint by joint. Replay and rewind stay exact: everything per control step
+is a function of the physics state and the driver's snapshot.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import mujoco
 import numpy as np
 
 from mjteleop.sim.actuation import MOTOR, PDGains, TorqueDriver, _view, actuator_kind
-from mjteleop.sim.arm import Arm, joint_actuators, subtree
+from mjteleop.sim.arm import Arm, joint_actuators
 from mjteleop.sim.scene import Scene
 
 DRIVE_TENDON = "mjteleop_drive{}"  # the run-time model's tendons, one per arm joint
@@ -37,7 +39,7 @@ _ARM_BODY_GRAVCOMP = 1.0
 
 def add_native_drive(spec: mujoco.MjSpec, joints: Sequence[str], actuators: Sequence[int]) -> None:
     """Add what :class:`NativeTorqueDriver` needs to ``spec`` (a run-time copy, never the recorded one):
-    one fixed tendon per arm joint over all arm joints, the arm's motors (``actuators``, by index, one
+    one fixed tendon per arm joint (tendon k over joints k.., for a lower-triangular factor), the arm's motors (``actuators``, by index, one
     per joint) on those tendons so the compiled model has room for their moment arms (the driver puts
     them back on their joints until it runs), and gravcomp on every body the arm moves (MuJoCo
     computes gravcomp only for models compiled with some; the driver turns it on and off)."""

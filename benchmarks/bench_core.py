@@ -170,8 +170,8 @@ def hil_env(gains: PDGains) -> TeleopEnv:
 
 
 def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
-    """Microseconds per control step of the loop's parts, from one instrumented run (its timers cost a little;
-    the timed runs have none): device, IK solve, the driver's per-control-step setup, the physics steps
+    """CPU microseconds per control step of the loop's parts, from one instrumented run (its timers cost a
+    little; the timed runs have none): device, IK solve, the driver's per-control-step setup, the physics steps
     (with their ctrl writes), observations, and the rest (env.step glue, success check, resets)."""
     totals = {"device": 0.0, "IK solve": 0.0, "driver setup": 0.0, "physics": 0.0, "observations": 0.0}
     wrap = [(env.ik.solver, "solve", "IK solve"), (env.driver, "begin", "driver setup"), (env.driver, "step", "physics"),
@@ -180,9 +180,9 @@ def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
         original = getattr(owner, name)
 
         def timed(*args, _original=original, _key=key):
-            start = time.perf_counter()
+            start = time.process_time()
             result = _original(*args)
-            totals[_key] += time.perf_counter() - start
+            totals[_key] += time.process_time() - start
             return result
 
         setattr(owner, name, timed)
@@ -190,12 +190,12 @@ def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
     obs, seed = env.reset(0), 0
     device.reset()
     action = np.zeros(7)
-    begin = time.perf_counter()
+    begin = time.process_time()
     try:
         for _ in range(steps):
-            start = time.perf_counter()
+            start = time.process_time()
             command = device.read(obs)
-            totals["device"] += time.perf_counter() - start
+            totals["device"] += time.process_time() - start
             action[:6] = command.twist
             action[6] = command.gripper
             obs = env.step(action)
@@ -206,7 +206,7 @@ def breakdown(env: TeleopEnv, steps: int) -> dict[str, float]:
     finally:
         for owner, name, _ in wrap:
             delattr(owner, name)  # the instance attribute set above: back to the class's method
-    elapsed = time.perf_counter() - begin
+    elapsed = time.process_time() - begin
     totals["physics"] -= totals["driver setup"]  # step() calls begin()
     totals["rest"] = elapsed - sum(totals.values())
     return {key: value / steps * 1e6 for key, value in totals.items()}
@@ -239,7 +239,7 @@ def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str,
         (f"{label}: loop / bare physics", f"{loop / floor:.2f}", f"goal >= 0.8; by CPU time {loop_cpu / floor_cpu:.2f}"),
         (f"{label}: same, without the IK solve", f"{physics / (per_step - ik_mean):.2f}",
          f"IK {ik_mean:.0f} us mean, {np.median(ik):.0f} median, {np.percentile(ik, 99):.0f} p99"),
-        (f"{label}: one control step, instrumented", f"{sum(parts.values()):.0f} us",
+        (f"{label}: one control step, instrumented (CPU)", f"{sum(parts.values()):.0f} us",
          ", ".join(f"{key} {value:.0f}" for key, value in parts.items()) + " us"),
     ]
     return rows, loop, floor

@@ -54,6 +54,9 @@ class TeleopController:
     arm's controls for the current state, ramping the joint targets across the substeps: that
     is optional for position servos and required for torque motors, whose PD with gravity
     compensation depends on the state. :meth:`step` does all of it and steps physics itself.
+    Torque motors of a model built by :func:`mjteleop.sim.native.native_model` (as ``TeleopEnv``
+    builds its own) get that PD from MuJoCo's own actuators, so :meth:`update` only writes the next
+    row of a ramp computed once per control step (``gains.driver == "native"``, the default).
     """
 
     def __init__(

@@ -219,10 +219,16 @@ class NativeTorqueDriver(TorqueDriver):
     def step(self, targets: np.ndarray, gripper: float) -> None:
         self.set_gripper(gripper)
         self.begin(targets)
-        model, data, set_ctrl = self.model, self.data, self._set_ctrl
-        for row in self._rows_ctrl:
-            set_ctrl(row)
-            mujoco.mj_step(model, data)
+        model, data, physics_step = self.model, self.data, mujoco.mj_step
+        ctrl = self._ctrl
+        if ctrl is not None:  # the arm's actuators are a contiguous run: a view of data.ctrl
+            for row in self._rows_ctrl:
+                ctrl[:] = row
+                physics_step(model, data)
+        else:
+            for row in self._rows_ctrl:
+                data.ctrl[self.arm.actuator_ids] = row
+                physics_step(model, data)
         self._next = self.substeps
 
     def advance(self) -> None:

@@ -169,12 +169,15 @@ class NativeTorqueDriver(TorqueDriver):
         ids, n = arm.actuator_ids, arm.dof
         adr = int(model.tendon_adr[tendons[0]])
         self._coef = model.wrap_prm[adr : adr + n * (n + 1) // 2]  # tendon k's coefficients of joints k.., in order
-        self._upper = np.triu_indices(n)  # of W^T, in that order
-        self._lower = np.tril_indices(n, -1)
+        k, j = np.triu_indices(n)
+        self._coef_index = j * n + k  # flat indices into W of tendon k's coefficient of joint j >= k, in order
+        above = np.triu_indices(n, 1)
+        self._above_index = above[0] * n + above[1]  # W's strictly upper triangle (mju_cholFactor leaves M there)
         joints = arm.joint_ids
         limited = model.jnt_actfrclimited[joints].astype(bool)
         self._torque_low = np.where(limited, model.jnt_actfrcrange[joints, 0], -np.inf)
         self._torque_high = np.where(limited, model.jnt_actfrcrange[joints, 1], np.inf)
+        self._low_list, self._high_list = self._torque_low.tolist(), self._torque_high.tolist()
         model.actuator_trntype[ids] = int(mujoco.mjtTrn.mjTRN_TENDON)
         model.actuator_trnid[ids] = np.c_[tendons, np.full(n, -1)]
         model.actuator_gear[ids] = 0.0
@@ -249,10 +252,10 @@ class NativeTorqueDriver(TorqueDriver):
         chol = self._chol
         np.copyto(chol, self.inertia)
         mujoco.mju_cholFactor(chol, 0.0)  # W in the lower triangle
-        chol.T[self._lower] = 0.0  # (the upper one keeps M's entries)
+        np.put(chol, self._above_index, 0.0)
         if scale != 1.0:
             chol *= np.sqrt(scale)
-        self._coef[:] = chol.T[self._upper]
+        np.take(chol, self._coef_index, out=self._coef)
         self.scale = scale
 
     def _first_step_scale(self, first: np.ndarray, velocity: np.ndarray) -> float:
@@ -274,10 +277,13 @@ class NativeTorqueDriver(TorqueDriver):
         tau = hold + pd
         if (tau <= self._torque_high).all() and (tau >= self._torque_low).all():
             return 1.0
-        room = np.full(pd.shape, np.inf)
-        np.divide(self._torque_high - hold, pd, out=room, where=pd > 0)
-        np.divide(self._torque_low - hold, pd, out=room, where=pd < 0)
-        return float(min(max(room.min(), 0.0), 1.0))
+        scale = 1.0  # a loop over 7 floats is faster here than numpy's masked divisions
+        for p, h, low, high in zip(pd.tolist(), hold.tolist(), self._low_list, self._high_list):
+            if p > 0.0:
+                scale = min(scale, (high - h) / p)
+            elif p < 0.0:
+                scale = min(scale, (low - h) / p)
+        return max(scale, 0.0)
 
     # -- rewind -------------------------------------------------------------------------------
     def snapshot(self) -> tuple:
@@ -288,6 +294,6 @@ class NativeTorqueDriver(TorqueDriver):
         super().restore(base)
         self.inertia[:] = inertia
         self._chol[:] = chol
-        self._coef[:] = chol.T[self._upper]
+        np.take(chol, self._coef_index, out=self._coef)
         self.scale = scale
         self._rows_ctrl[:] = rows

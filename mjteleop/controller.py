@@ -267,7 +267,7 @@ class TeleopController:
         joints = ", ".join(model.joint(j).name for j in arm.joint_ids)
         actuators = ", ".join(model.actuator(a).name or f"#{a}" for a in arm.actuator_ids)
         if self.driver_type is TorqueDriver:
-            how = ("run by MuJoCo's actuators on drive tendons, the Python PD where a motor may saturate" if self.native
+            how = ("run by MuJoCo's actuators on drive tendons, scaled per control step where a motor saturates" if self.native
                    else "in Python every physics step")
             drive = (
                 f"torque motors ({actuators}): joint PD at {self.gains.frequency:g} Hz, damping ratio "

@@ -19,6 +19,7 @@ from mjteleop.errors import MjteleopError
 from mjteleop.sim.arm import Arm, subtree
 
 POSITION, MOTOR, OTHER = "position servo", "torque motor", "other"
+DRIVERS = ("native", "python")  # how torque motors get their joint PD: MuJoCo's actuators, or Python each physics step
 
 
 class ActuationError(MjteleopError):
@@ -67,10 +68,13 @@ class PDGains:
     frequency: float = 8.0  # Hz
     damping_ratio: float = 1.0
     saturation: str = "scale"
+    driver: str = "native"  # "native": MuJoCo's actuators run the PD (mjteleop.sim.native); "python": every physics step in Python
 
     def __post_init__(self) -> None:
         if self.saturation not in ("scale", "clip"):
             raise ActuationError(f'saturation is "scale" or "clip", not {self.saturation!r}')
+        if self.driver not in DRIVERS:
+            raise ActuationError(f'driver is "native" or "python", not {self.driver!r}')
 
 
 class JointDriver(abc.ABC):
@@ -293,7 +297,8 @@ class TorqueDriver(JointDriver):
         self._tau = np.zeros(arm.dof)
         self._tmp = np.zeros(arm.dof)
         self._full = np.zeros((model.nv, model.nv))
-        self._block = np.ix_(arm.dof_adr, arm.dof_adr)
+        dofs = _view(np.arange(model.nv), arm.dof_adr)  # a contiguous run of dofs: a slice, not a copy by index
+        self._block = (slice(dofs[0], dofs[-1] + 1),) * 2 if dofs is not None else np.ix_(arm.dof_adr, arm.dof_adr)
         # Views into data where the arm's entries are contiguous (the usual case): no copies per substep.
         self._qpos = _view(data.qpos, arm.qpos_adr)
         self._qvel = _view(data.qvel, arm.dof_adr)
@@ -374,7 +379,13 @@ def make_driver(
     gripper_actuators: Sequence[int] | None = None,
     gripper_ctrl: Sequence[tuple[float, float]] | None = None,
 ) -> JointDriver:
-    """The driver for the arm's actuators (see :func:`driver_type`); ``gripper_ctrl`` is (open, closed) per gripper."""
+    """The driver for the arm's actuators (see :func:`driver_type`); ``gripper_ctrl`` is (open, closed) per gripper.
+    Torque motors get the native driver when ``gains`` ask for it and the model has its tendons
+    (:func:`mjteleop.sim.native.native_model`), else the Python PD."""
+    from mjteleop.sim.native import NativeTorqueDriver, drive_tendons
+
+    if gains.driver == "native" and drive_tendons(model, arm) is not None:  # a run-time model of native_model()
+        return NativeTorqueDriver(model, data, arm, substeps, gains, gripper_actuators, gripper_ctrl)
     if driver_type(model, arm) is TorqueDriver:
         return TorqueDriver(model, data, arm, substeps, gains, gripper_actuators, gripper_ctrl)
     return PositionServoDriver(model, data, arm, substeps, gravity_compensation, gripper_actuators, gripper_ctrl)

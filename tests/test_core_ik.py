@@ -1,5 +1,9 @@
 """The IK teleop engine: tracking, drift, robustness to any command, determinism, QP failure."""
 
+import subprocess
+import sys
+from pathlib import Path
+
 import daqp
 import mink
 import mujoco
@@ -344,3 +348,31 @@ def test_the_qp_built_in_place_on_a_whole_model_with_a_free_cube_is_mink_build_i
         differing += not all(np.array_equal(a, b) for a, b in zip(built, reference))
     print(f"whole model ({model.nv} dofs): {differing} of 100 QPs differ from mink.build_ik's")
     assert differing == 0
+
+
+STARTUP_CHILD = """
+import sys
+import numpy as np
+from mjteleop.devices.scripted import ScriptedExpert
+from mjteleop.env import TeleopEnv
+env = TeleopEnv("lift")
+device = ScriptedExpert("lift", seed=0)
+obs = env.reset(0)
+for _ in range(20):
+    command = device.read(obs)
+    obs = env.step(np.r_[command.twist, command.gripper])
+loaded = sorted(name for name in ("qpsolvers", "scipy", "scipy.sparse") if name in sys.modules)
+import mink, qpsolvers
+solver = env.ik.solver
+H, c, G, h = solver.mink_problem()
+problem = mink.build_ik(solver.configuration, solver.tasks, solver.dt, solver.settings.damping, solver.limits)
+velocity = mink.solve_ik(solver.configuration, solver.tasks, solver.dt, "daqp", solver.settings.damping, limits=solver.limits)
+print(loaded, type(problem) is qpsolvers.Problem, np.array_equal(problem.P, H), velocity.shape == (solver.model.nv,))
+"""
+
+
+def test_teleop_steps_import_no_qpsolvers_and_mink_still_has_the_real_one_after():
+    out = subprocess.run([sys.executable, "-c", STARTUP_CHILD], capture_output=True, text=True, check=True,
+                         cwd=Path(__file__).parent).stdout.strip().splitlines()[-1]
+    print(f"imported by 20 teleop steps among qpsolvers/scipy, then build_ik is qpsolvers.Problem, same H, solve_ik: {out}")
+    assert out == "[] True True True"

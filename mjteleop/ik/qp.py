@@ -15,11 +15,13 @@ of the solve sees. Geom pairs that a bounding sphere proves out of range skip ``
 
 from __future__ import annotations
 
-import mink
 import mujoco
 import numpy as np
-from mink import constants as mink_constants
-from mink.tasks import frame_task as mink_frame_task
+
+from mjteleop.ik.mink_import import mink
+
+mink_constants = mink.constants
+mink_frame_task = mink.tasks.frame_task
 
 _native = mink_frame_task._native  # mink's C Lie-group operations (None with MINK_DISABLE_NATIVE=1)
 _SKIP_MARGIN = 1e-3  # m: a pair is skipped only when its bound is this much beyond the detection distance

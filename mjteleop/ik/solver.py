@@ -7,10 +7,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import daqp
-import mink
 import mujoco
 import numpy as np
 
+from mjteleop.ik.mink_import import mink
 from mjteleop.ik.qp import InPlaceQP
 from mjteleop.sim.arm import Arm
 

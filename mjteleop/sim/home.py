@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mink
 import mujoco
 import numpy as np
 
 from mjteleop.errors import MjteleopError
+from mjteleop.ik.mink_import import mink
 from mjteleop.sim.arm import Arm
 
 ATTEMPTS = 8  # starting postures tried (mid-range first, then seeded random ones)

@@ -120,6 +120,11 @@ class TeleopEnv:
         self._finger_adr = self._finger_qpos_adr()
         self._eef_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, EEF_BODY)
         self._quat = np.zeros(4)
+        self._eef_xyzw = 4 * self._eef_body + np.array([1, 2, 3, 0])  # flat indices into data.xquat
+        qadr, vadr = self._finger_adr
+        self._obs_arrays = tuple(self.obs[key] for key in ("robot0_joint_pos", "robot0_joint_pos_cos", "robot0_joint_pos_sin",
+                                                           "robot0_joint_vel", "robot0_eef_pos", "robot0_eef_quat"))
+        self._obs_arrays += (self.obs["robot0_gripper_qpos"][: qadr.size], self.obs["robot0_gripper_qvel"][: vadr.size])
         self._state_size = mujoco.mj_stateSize(self.model, STATE_INTEGRATION)
 
     # -- episode ---------------------------------------------------------------------------
@@ -328,22 +333,22 @@ class TeleopEnv:
         return self.model.jnt_qposadr[joints], self.model.jnt_dofadr[joints]
 
     def _observe(self) -> None:
+        """The observations of the current state, into ``obs`` in place (one ndarray method per key where it can: np.take's wrapper costs more than the copy)."""
         obs, data, arm = self.obs, self.data, self.arm
-        q = obs["robot0_joint_pos"]
-        q[:] = data.qpos[arm.qpos_adr]
-        np.cos(q, out=obs["robot0_joint_pos_cos"])
-        np.sin(q, out=obs["robot0_joint_pos_sin"])
-        obs["robot0_joint_vel"][:] = data.qvel[arm.dof_adr]
-        eef = obs["robot0_eef_pos"]
+        q, q_cos, q_sin, qd, eef, eef_quat, finger_q, finger_qd = self._obs_arrays
+        data.qpos.take(arm.qpos_adr, out=q)
+        np.cos(q, out=q_cos)
+        np.sin(q, out=q_sin)
+        data.qvel.take(arm.dof_adr, out=qd)
         eef[:] = data.site_xpos[arm.tcp_site_id]
-        quat = self._quat
-        if self._eef_body >= 0:  # robosuite 1.5.2: the eef body's quaternion, not the site's
-            quat[:] = data.xquat[self._eef_body]
+        if self._eef_body >= 0:  # robosuite 1.5.2: the eef body's quaternion (xyzw), not the site's
+            data.xquat.take(self._eef_xyzw, out=eef_quat)
         else:
+            quat = self._quat
             mujoco.mju_mat2Quat(quat, data.site_xmat[arm.tcp_site_id])
-        obs["robot0_eef_quat"][:3] = quat[1:]
-        obs["robot0_eef_quat"][3] = quat[0]
+            eef_quat[:3] = quat[1:]
+            eef_quat[3] = quat[0]
         qadr, vadr = self._finger_adr
-        obs["robot0_gripper_qpos"][: qadr.size] = data.qpos[qadr]
-        obs["robot0_gripper_qvel"][: vadr.size] = data.qvel[vadr]
+        data.qpos.take(qadr, out=finger_q)
+        data.qvel.take(vadr, out=finger_qd)
         self.task.observe(data, eef, obs)

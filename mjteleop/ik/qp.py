@@ -237,7 +237,7 @@ class _ConfigurationRows(_Rows):
         if not self.size:
             return
         if self.arm_qpos is None:
-            np.take(self.qpos, self.qpos_adr, out=self.q)
+            self.qpos.take(self.qpos_adr, out=self.q)
         else:
             np.copyto(self.q, self.arm_qpos)
         np.subtract(self.minuend, self.subtrahend, out=self.differences)

@@ -332,8 +332,8 @@ class TorqueDriver(JointDriver):
 
     def _write(self, targets: np.ndarray, velocity: np.ndarray) -> None:
         data, arm = self.data, self.arm
-        q = self._qpos if self._qpos is not None else np.take(data.qpos, arm.qpos_adr, out=self._q)
-        qd = self._qvel if self._qvel is not None else np.take(data.qvel, arm.dof_adr, out=self._qd)
+        q = self._qpos if self._qpos is not None else data.qpos.take(arm.qpos_adr, out=self._q)
+        qd = self._qvel if self._qvel is not None else data.qvel.take(arm.dof_adr, out=self._qd)
         acc, tmp, tau = self._acc, self._tmp, self._tau
         np.subtract(targets, q, out=acc)
         acc *= self.kp

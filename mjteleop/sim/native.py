@@ -252,10 +252,10 @@ class NativeTorqueDriver(TorqueDriver):
         chol = self._chol
         np.copyto(chol, self.inertia)
         mujoco.mju_cholFactor(chol, 0.0)  # W in the lower triangle
-        np.put(chol, self._above_index, 0.0)
+        chol.put(self._above_index, 0.0)
         if scale != 1.0:
             chol *= np.sqrt(scale)
-        np.take(chol, self._coef_index, out=self._coef)
+        chol.take(self._coef_index, out=self._coef)
         self.scale = scale
 
     def _first_step_scale(self, first: np.ndarray, velocity: np.ndarray) -> float:
@@ -294,6 +294,6 @@ class NativeTorqueDriver(TorqueDriver):
         super().restore(base)
         self.inertia[:] = inertia
         self._chol[:] = chol
-        np.take(chol, self._coef_index, out=self._coef)
+        chol.take(self._coef_index, out=self._coef)
         self.scale = scale
         self._rows_ctrl[:] = rows

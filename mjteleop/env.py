@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -12,8 +13,6 @@ from mjteleop.command import Command
 from mjteleop.controller import TeleopController, arm_joint_ids
 from mjteleop.ik.pose_target import Leash, Workspace
 from mjteleop.ik.solver import IKSettings
-from mjteleop.osc import PANDA_INIT_QPOS, OSCController
-from mjteleop.osc.dynamics import with_robosuite_dynamics
 from mjteleop.sim.actuation import JointDriver, PDGains, TorqueDriver
 from mjteleop.sim.arm import actuator_joints
 from mjteleop.sim.bundled import bundled_scene
@@ -21,6 +20,9 @@ from mjteleop.sim.native import native_scene
 from mjteleop.sim.robot import PANDA, Robot
 from mjteleop.sim.scene import Scene
 from mjteleop.tasks import TASKS, Task, TaskParams
+
+if TYPE_CHECKING:  # imported where --controller osc needs it: an IK session starts without the OSC
+    from mjteleop.osc import OSCController
 
 CONTROL_HZ = 20.0
 ACTION_DIM = 7  # dx, dy, dz, drx, dry, drz, gripper
@@ -84,6 +86,8 @@ class TeleopEnv:
         task_cls = TASKS[task]
         self.scene = scene if scene is not None else bundled_scene(task_cls.scene)
         if controller == "osc":  # robosuite's Panda dynamics too, so its actions move our arm as far as robosuite's
+            from mjteleop.osc.dynamics import with_robosuite_dynamics
+
             self.scene = with_robosuite_dynamics(self.scene)
         if controller == "ik" and gains.driver == "native":  # a run-time model whose actuators run the joint PD
             joints = arm_joint_ids(self.scene.model, robot.tcp_site, joints=robot.joints)
@@ -241,6 +245,8 @@ class TeleopEnv:
 
     def _osc(self, robot: Robot) -> OSCController:
         """robosuite's OSC_POSE on this scene's arm (robosuite's Panda: its nominal posture in the null space)."""
+        from mjteleop.osc import PANDA_INIT_QPOS, OSCController
+
         model = self.model
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, OSC_ORIGIN_SITE) < 0:
             raise ControllerError(f"--controller osc needs robosuite's base site {OSC_ORIGIN_SITE!r}, which "

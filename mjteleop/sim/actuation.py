@@ -317,14 +317,17 @@ class TorqueDriver(JointDriver):
         super().reset(targets, gripper)
 
     def begin(self, targets: np.ndarray) -> None:
-        self._refresh_inertia()
+        """Start the ramp to ``targets``; the caller ran ``mj_kinematics`` on this state (the controller does, for the IK)."""
+        self._refresh_inertia(kinematics=False)
         super().begin(targets)
 
-    def _refresh_inertia(self) -> None:
+    def _refresh_inertia(self, kinematics: bool = True) -> None:
         """The arm's inertia block at the current joint positions, computed here from them alone (not
-        left over from the last substep), so a restored state gives the same gains: rewind is exact."""
+        left over from the last substep), so a restored state gives the same gains: rewind is exact.
+        ``kinematics=False``: the poses of this state are current already (mj_kinematics just ran)."""
         model, data = self.model, self.data
-        mujoco.mj_kinematics(model, data)
+        if kinematics:
+            mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         mujoco.mj_crb(model, data)
         mujoco.mj_fullM(model, data, self._full)

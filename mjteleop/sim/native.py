@@ -209,8 +209,9 @@ class NativeTorqueDriver(TorqueDriver):
         super(TorqueDriver, self).reset(targets, gripper)
 
     def begin(self, targets: np.ndarray) -> None:
-        """Start the ramp to ``targets``: factor the inertia, scale the PD for this step, precompute the controls."""
-        self._refresh_inertia()
+        """Start the ramp to ``targets``: factor the inertia, scale the PD for this step, precompute the controls
+        (the caller ran ``mj_kinematics`` on this state: the controller does, for the IK)."""
+        self._refresh_inertia(kinematics=False)
         super(TorqueDriver, self).begin(targets)
         self._factor(self._first_step_scale(self._ramp[0], self._velocity) if self._scale_saturated else 1.0)
         np.multiply(self._velocity, self._lead, out=self._lead_velocity)

@@ -64,7 +64,7 @@ def main() -> None:
     for tree in trees:
         r = results[tree]
         print(f"{str(tree):30s} first step {min(r['first_step_s']):.2f} s (of {', '.join(f'{x:.2f}' for x in r['first_step_s'])}); "
-              f"loop {max(r['loop']):,.0f} steps/s, bare physics {max(r['floor']):,.0f}, "
+              f"loop {max(r['loop']):,.0f} steps/s (of {', '.join(f'{x:,.0f}' for x in r['loop'])}), bare physics {max(r['floor']):,.0f}, "
               f"loop / bare physics {max(r['loop']) / max(r['floor']):.2f}")
     print(f"new / old: first step {min(new['first_step_s']) / min(old['first_step_s']):.2f}, "
           f"loop {max(new['loop']) / max(old['loop']):.3f}, loop / bare physics {max(new['loop']) / max(new['floor']) / (max(old['loop']) / max(old['floor'])):.3f}")

@@ -43,7 +43,7 @@ def test_tool_moving_10_cm_moves_the_tcp_10_cm_the_same_way(video_and_calibratio
     env.task.horizon = frames + 30  # the video's length and time to settle
     device = MarkerDevice.open(video=video, calibration=calibration)
     start = env.reset(0)["robot0_eef_pos"].copy()
-    fingers_open = env.obs["robot0_gripper_qpos"].sum()
+    fingers_open = np.ptp(env.obs["robot0_gripper_qpos"])  # the gap: robosuite's finger qpos are +g/2 and -g/2
 
     session = Session(env, device, max_fr=0, log=io.StringIO())
     result = session.run_episode(0, seed=0)
@@ -60,7 +60,8 @@ def test_tool_moving_10_cm_moves_the_tcp_10_cm_the_same_way(video_and_calibratio
     assert np.linalg.norm(moved - expected) < 0.01
     assert np.abs(device.tracking_error).max() < 0.005
     assert device.command.gripper == 1.0  # the jaws closed
-    assert env.obs["robot0_gripper_qpos"].sum() < 0.5 * fingers_open
+    assert fingers_open > 0.07
+    assert np.ptp(env.obs["robot0_gripper_qpos"]) < 0.5 * fingers_open
 
 
 def test_cli_runs_the_marker_device_from_a_video(video_and_calibration, capsys):

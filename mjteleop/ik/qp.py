@@ -18,6 +18,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from mjteleop.errors import MjteleopError
 from mjteleop.ik.mink_import import mink
 
 mink_constants = mink.constants
@@ -25,6 +26,10 @@ mink_frame_task = mink.tasks.frame_task
 
 _native = mink_frame_task._native  # mink's C Lie-group operations (None with MINK_DISABLE_NATIVE=1)
 _SKIP_MARGIN = 1e-3  # m: a pair is skipped only when its bound is this much beyond the detection distance
+
+
+class QPBuildError(MjteleopError):
+    """The in-place QP cannot be built with this mink (its native Lie-group operations are off)."""
 
 
 class InPlaceQP:
@@ -109,7 +114,7 @@ class _FrameRows:
 
     def __init__(self, configuration: mink.Configuration, task: mink.FrameTask, W: np.ndarray, f: np.ndarray) -> None:
         if _native is None:
-            raise RuntimeError("mjteleop's IK needs mink's native Lie-group operations (MINK_DISABLE_NATIVE is set)")
+            raise QPBuildError("mjteleop's IK needs mink's native Lie-group operations (MINK_DISABLE_NATIVE is set)")
         model, data = configuration.model, configuration.data
         kind = task.frame_type
         self.model, self.data, self.task = model, data, task

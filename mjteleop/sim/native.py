@@ -29,7 +29,7 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from mjteleop.sim.actuation import MOTOR, PDGains, TorqueDriver, _view, actuator_kind
+from mjteleop.sim.actuation import MOTOR, ActuationError, PDGains, TorqueDriver, _view, actuator_kind
 from mjteleop.sim.arm import Arm, joint_actuators
 from mjteleop.sim.scene import Scene
 
@@ -68,7 +68,7 @@ def native_model(spec: mujoco.MjSpec, joints: Sequence[str], actuators: Sequence
         actuators = joint_actuators(probe, np.array([mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints]))
     actuators = np.asarray(actuators, dtype=int)
     if np.any(actuators < 0):
-        raise ValueError("every arm joint needs one torque motor")
+        raise ActuationError("every arm joint needs one torque motor")
     add_native_drive(copy, joints, [int(a) for a in actuators])
     runtime = copy.compile()
     if options is not None:
@@ -165,7 +165,7 @@ class NativeTorqueDriver(TorqueDriver):
         super().__init__(model, data, arm, substeps, gains, gripper_actuators, gripper_ctrl)
         tendons = drive_tendons(model, arm)
         if tendons is None:
-            raise ValueError("the model has no native drive tendons for this arm (native_model)")
+            raise ActuationError("the model has no native drive tendons for this arm (native_model)")
         ids, n = arm.actuator_ids, arm.dof
         adr = int(model.tendon_adr[tendons[0]])
         self._coef = model.wrap_prm[adr : adr + n * (n + 1) // 2]  # tendon k's coefficients of joints k.., in order

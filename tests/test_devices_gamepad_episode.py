@@ -1,9 +1,7 @@
 """A virtual Xbox controller, through the real SDL stack, drives whole Lift episodes."""
 
 import numpy as np
-import pytest
 
-from mjteleop.devices.gamepad import Gamepad
 from mjteleop.env import TeleopEnv
 from mjteleop.session import LoopStatus, Session
 
@@ -64,15 +62,6 @@ class VirtualPerson:
             self.phase = "done"
         self.log.append(self.phase)
         return True
-
-
-@pytest.fixture
-def xbox():
-    pad = VirtualGamepad(name="Xbox 360 Controller").attach()
-    device = Gamepad()
-    yield pad, device
-    device.close()
-    pad.detach()
 
 
 def test_virtual_controller_drives_a_lift_episode_ending_with_y(xbox):

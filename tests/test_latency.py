@@ -51,15 +51,6 @@ def test_hud_speed_line_shows_p50_and_p95_once_there_is_input():
     assert speed == "1.00x real time, loop 4.0 ms, latency 38/61 ms"
 
 
-@pytest.fixture
-def xbox():
-    pad = VirtualGamepad(name="Xbox 360 Controller").attach()
-    device = Gamepad()
-    yield pad, device
-    device.close()
-    pad.detach()
-
-
 def test_gamepad_stamps_input_when_it_is_taken_from_sdl(xbox):
     pad, device = xbox
     device.reset()

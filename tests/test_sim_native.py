@@ -215,3 +215,46 @@ def test_a_saturated_native_pd_keeps_its_direction():
     print(f"PD scaled by {driver.scale:.4f}; torques {np.round(total, 3)} x the limits; cosine to the PD {cosine:.9f}")
     assert 0.0 < driver.scale < 1.0 and np.isclose(total.max(), 1.0) and np.all(total <= 1 + 1e-9)
     assert cosine > 1 - 1e-9
+
+
+def _after(data: mujoco.MjData, model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)  # time, physics, user inputs, warmstart
+    return {"state": state, "sensordata": data.sensordata.copy(), "qacc": data.qacc.copy(), "xpos": data.xpos.copy(),
+            "warnings": data.warning.number.copy(), "lastinfo": data.warning.lastinfo.copy()}
+
+
+@pytest.mark.parametrize("case", ["plain", "pushed, earlier warnings", "a warning in the step"])
+def test_the_batched_physics_steps_leave_data_as_the_python_loop_does(envs, case):
+    """PhysicsBatch.run (mujoco.rollout) against ``data.ctrl[arm] = row; mj_step`` from one state, to the bit: with an
+    applied force and warning counts from before (rollout resets both), and with a warning that stops rollout early."""
+    env = envs["native"]
+    env.reset(2)
+    for _ in range(30):
+        env.step(np.r_[0.3, -0.2, 0.1, 0.0, 0.1, 0.0, -1.0])
+    model, data, driver = env.model, env.data, env.driver
+    driver.begin(driver._previous + 0.01)
+    rows = driver._rows_ctrl.copy()
+    if case != "plain":
+        data.xfrc_applied[model.nbody - 1, :3] = [0.4, -0.2, 0.9]
+        data.warning[int(mujoco.mjtWarning.mjWARN_CONTACTFULL)].number = 3
+    if case == "a warning in the step":
+        data.xfrc_applied[model.nbody - 1, :3] = 1e12  # accelerations beyond MuJoCo's limit: a warning and a reset
+    start = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(model, data, start, mujoco.mjtState.mjSTATE_INTEGRATION)
+    warnings = data.warning.number.copy()
+    for row in rows:
+        data.ctrl[env.arm.actuator_ids] = row
+        mujoco.mj_step(model, data)
+    looped = _after(data, model)
+    mujoco.mj_setState(model, data, start, mujoco.mjtState.mjSTATE_INTEGRATION)
+    data.warning.number[:] = warnings
+    driver._batch.run(rows)
+    batched = _after(data, model)
+    print(f"{case}: warnings after the step {looped['warnings'].tolist()}")
+    if case == "a warning in the step":
+        assert looped["warnings"][int(mujoco.mjtWarning.mjWARN_BADQACC)] > 0
+    for key in looped:
+        assert np.array_equal(looped[key], batched[key]), key
+    data.xfrc_applied[:] = 0.0
+    data.warning.number[:] = 0

@@ -3,11 +3,18 @@
 Run: python benchmarks/bench_core.py [--steps N] [--repeats N] [--robosuite-steps N]. In one run, for
 the bundled Panda and gym-hil 0.1.14's torque Panda (+ 2F-85), each with the native torque driver
 (mjteleop.sim.native, the default) and today's Python one: the full loop's control steps per
-second, the bare-physics floor of the same motion (25 mj_step per control step with the controls
-the loop wrote, and with the native driver its tendon coefficients set untimed before each control
-step, on the same run-time model), their ratio (goal >= 0.8), the IK's share, and where the rest of
-a control step goes; then robosuite 1.5.2's Lift in its side environment (mujoco 3.9) and our
-ratio to it (goal >= 8x); then startup and memory (goals: first step < 0.5 s, RSS < 200 MB).
+second, the bare-physics floor of the same motion, their ratio (goal >= 0.8), the IK's share, and
+where the rest of a control step goes; then robosuite 1.5.2's Lift in its side environment (mujoco 3.9)
+and our ratio to it (goal >= 8x); then startup and memory (goals: first step < 0.5 s, RSS < 200 MB).
+
+The floor is the fastest honest way to run the same physics alone: the 25 mj_step of each control step
+with the controls the loop wrote before each (and with the native driver its tendon coefficients, set
+untimed before each control step, on the same run-time model), as one ``mujoco.rollout`` call per control
+step (the native driver's own way of stepping: Python runs once per control step, not 25 times); the
+user-input rows it needs are built untimed, the start state and warmstart it takes are timed. A control
+step is the most one call can batch (the next one's controls depend on the device and the IK). The same
+floor as a Python loop of ``data.ctrl[:] = row; mj_step`` (the definition before the native driver
+batched its substeps) is printed beside it.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ import time
 from pathlib import Path
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
@@ -113,7 +121,8 @@ def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray,
     step2 = mujoco.mj_step2
     mujoco.mj_step, mujoco.mj_step2 = recording_step, recording_step2
     controls, current = [], None
-    driver = env.driver
+    driver, nu = env.driver, env.model.nu
+    native = isinstance(driver, NativeTorqueDriver)
     try:
         for seed, action in trace:
             if seed != current:
@@ -121,34 +130,53 @@ def physics_controls(env: TeleopEnv, trace: list) -> list[tuple[int, np.ndarray,
                 current = seed
             written.clear()
             env.step(action)
-            coef = driver._coef.copy() if isinstance(driver, NativeTorqueDriver) else None
-            controls.append((seed, np.array(written), coef))
+            if native:  # one rollout call, no mj_step to record: the user inputs it set before each physics step
+                controls.append((seed, driver._batch.inputs[:, :nu].copy(), driver._coef.copy()))
+            else:
+                controls.append((seed, np.array(written), None))
     finally:
         mujoco.mj_step, mujoco.mj_step2 = step, step2
     return controls
 
 
-def bare_physics(env: TeleopEnv, controls: list) -> tuple[float, float]:
-    """The floor: the same episodes' motion as 25 mj_step per control step, controls precomputed.
+def bare_physics(env: TeleopEnv, controls: list, batched: bool = True) -> tuple[float, float]:
+    """The floor: the same episodes' motion as 25 mj_step per control step, controls precomputed (see the module).
 
     Each physics step gets the controls the full loop wrote before it (the Python torque PD's output,
     the native driver's ramp with its tendons as the loop set them, or the servos' ramped targets),
-    with no IK, no device and no driver, so contacts and motion are the same.
+    with no IK, no device and no driver, so contacts and motion are the same. ``batched``: one
+    ``mujoco.rollout`` call per control step (its user-input rows built untimed); else a Python loop.
     """
     model, data = env.model, env.data
     current = None
     elapsed = cpu = 0.0
     driver = env.driver
+    physics, user = mujoco.mjtState.mjSTATE_FULLPHYSICS.value, mujoco.mjtState.mjSTATE_USER.value
+    runner = mujoco.rollout.Rollout(nthread=0)
+    models, datas = [model], [data]
+    start_state = np.zeros((1, mujoco.mj_stateSize(model, physics)))
+    warmstart = np.zeros(model.nv)
     for seed, ctrls, coef in controls:
         if seed != current:
             env.reset(seed)
             current = seed
         if coef is not None:  # the native driver's tendons for this control step (untimed)
             driver._coef[:] = coef
+        if batched:  # untimed: every user input as it is, ctrl as the loop wrote it
+            inputs = np.empty((len(ctrls), mujoco.mj_stateSize(model, user)))
+            mujoco.mj_getState(model, data, inputs[0], user)
+            inputs[1:] = inputs[0]
+            inputs[:, : model.nu] = ctrls
         start, cpu_start = time.perf_counter(), time.process_time()
-        for ctrl in ctrls:
-            data.ctrl[:] = ctrl
-            mujoco.mj_step(model, data)
+        if batched:
+            mujoco.mj_getState(model, data, start_state[0], physics)
+            np.copyto(warmstart, data.qacc_warmstart)
+            runner.rollout(models, datas, start_state, inputs, control_spec=user, skip_checks=True, nstep=len(ctrls),
+                           initial_warmstart=warmstart)
+        else:
+            for ctrl in ctrls:
+                data.ctrl[:] = ctrl
+                mujoco.mj_step(model, data)
         elapsed += time.perf_counter() - start
         cpu += time.process_time() - cpu_start
     return len(controls) / elapsed, len(controls) / cpu
@@ -217,14 +245,16 @@ def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str,
     env = make()
     trace = full_loop(env, steps)[3]  # the loop is deterministic: every run has this trace
     controls = physics_controls(env, trace)
-    loops, floors, ik = [], [], []
+    loops, floors, looped_floors, ik = [], [], [], []
     for _ in range(repeats):  # interleaved, so a busy moment of the machine slows both
         wall, cpu, times, _ = full_loop(env, steps)
         loops.append((wall, cpu))
         ik.append(times)
         floors.append(bare_physics(env, controls))
+        looped_floors.append(bare_physics(env, controls, batched=False)[0])
     loop, loop_cpu = max(w for w, _ in loops), max(c for _, c in loops)
     floor, floor_cpu = max(w for w, _ in floors), max(c for _, c in floors)
+    looped_floor = max(looped_floors)
     ik = np.concatenate(ik)
     parts = breakdown(env, min(steps, 500))
     per_step = 1e6 / loop
@@ -235,8 +265,10 @@ def measure(label: str, make, steps: int, repeats: int) -> tuple[list[tuple[str,
               if isinstance(driver, NativeTorqueDriver) else "")
     rows = [
         (f"{label}: full loop", f"{loop:,.0f} steps/s", f"{per_step:.0f} us per control step{scaled}"),
-        (f"{label}: bare physics", f"{floor:,.0f} steps/s", f"{physics:.0f} us (same motion, controls precomputed)"),
-        (f"{label}: loop / bare physics", f"{loop / floor:.2f}", f"goal >= 0.8; by CPU time {loop_cpu / floor_cpu:.2f}"),
+        (f"{label}: bare physics", f"{floor:,.0f} steps/s", f"{physics:.0f} us (same motion, controls precomputed, one "
+         f"rollout call per control step; as a Python loop of mj_step {looped_floor:,.0f} steps/s)"),
+        (f"{label}: loop / bare physics", f"{loop / floor:.2f}", f"goal >= 0.8; by CPU time {loop_cpu / floor_cpu:.2f}; "
+         f"against the Python-loop floor {loop / looped_floor:.2f}"),
         (f"{label}: same, without the IK solve", f"{physics / (per_step - ik_mean):.2f}",
          f"IK {ik_mean:.0f} us mean, {np.median(ik):.0f} median, {np.percentile(ik, 99):.0f} p99"),
         (f"{label}: one control step, instrumented (CPU)", f"{sum(parts.values()):.0f} us",

@@ -120,6 +120,9 @@ class JointDriver(abc.ABC):
             gripper_ctrl = [(model.actuator_ctrlrange[g, 1], model.actuator_ctrlrange[g, 0]) for g in self.gripper_ids]
         ends = np.array(gripper_ctrl, dtype=float).reshape(-1, 2)
         self._gripper_open, self._gripper_closed = ends[:, 0].copy(), ends[:, 1].copy()
+        self._gripper_span = self._gripper_closed - self._gripper_open
+        self._gripper_tmp = np.zeros(self.gripper_ids.size)
+        self._gripper_ctrl = _view(data.ctrl, self.gripper_ids)  # a view of data.ctrl when the grippers are a contiguous run
         self._fresh_forces = self.state_dependent and model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
@@ -135,8 +138,11 @@ class JointDriver(abc.ABC):
         """-1 opens fully, +1 closes fully."""
         if self.gripper_ids.size == 0:
             return
-        opened, closed = self._gripper_open, self._gripper_closed
-        self.data.ctrl[self.gripper_ids] = opened + (min(max(command, -1.0), 1.0) + 1.0) * 0.5 * (closed - opened)
+        closing = np.multiply(self._gripper_span, (min(max(command, -1.0), 1.0) + 1.0) * 0.5, out=self._gripper_tmp)
+        if self._gripper_ctrl is not None:
+            np.add(self._gripper_open, closing, out=self._gripper_ctrl)
+        else:
+            self.data.ctrl[self.gripper_ids] = self._gripper_open + closing
 
     def begin(self, targets: np.ndarray) -> None:
         """Start this control step's ramp from the previous targets to ``targets``."""

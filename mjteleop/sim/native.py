@@ -174,13 +174,11 @@ class NativeTorqueDriver(TorqueDriver):
         self._coef = model.wrap_prm[adr : adr + n * (n + 1) // 2]  # tendon k's coefficients of joints k.., in order
         k, j = np.triu_indices(n)
         self._coef_index = j * n + k  # flat indices into W of tendon k's coefficient of joint j >= k, in order
-        above = np.triu_indices(n, 1)
-        self._above_index = above[0] * n + above[1]  # W's strictly upper triangle (mju_cholFactor leaves M there)
+        self._lower = np.tril(np.ones((n, n), dtype=bool))  # all mju_cholFactor reads and writes: W's upper triangle stays 0
         joints = arm.joint_ids
         limited = model.jnt_actfrclimited[joints].astype(bool)
-        self._torque_low = np.where(limited, model.jnt_actfrcrange[joints, 0], -np.inf)
-        self._torque_high = np.where(limited, model.jnt_actfrcrange[joints, 1], np.inf)
-        self._low_list, self._high_list = self._torque_low.tolist(), self._torque_high.tolist()
+        self._low_list = np.where(limited, model.jnt_actfrcrange[joints, 0], -np.inf).tolist()  # the joints' torque ranges
+        self._high_list = np.where(limited, model.jnt_actfrcrange[joints, 1], np.inf).tolist()
         model.actuator_trntype[ids] = int(mujoco.mjtTrn.mjTRN_TENDON)
         model.actuator_trnid[ids] = np.c_[tendons, np.full(n, -1)]
         model.actuator_gear[ids] = 0.0
@@ -246,9 +244,8 @@ class NativeTorqueDriver(TorqueDriver):
     def _factor(self, scale: float) -> None:
         """scale * M = W W^T (Cholesky, W lower-triangular); the tendons' coefficients are W's columns."""
         chol = self._chol
-        np.copyto(chol, self.inertia)
+        np.copyto(chol, self.inertia, where=self._lower)
         mujoco.mju_cholFactor(chol, 0.0)  # W in the lower triangle
-        chol.put(self._above_index, 0.0)
         if scale != 1.0:
             chol *= np.sqrt(scale)
         chol.take(self._coef_index, out=self._coef)
@@ -269,12 +266,11 @@ class NativeTorqueDriver(TorqueDriver):
         np.subtract(velocity, qd, out=tmp)
         tmp *= self.kd
         error += tmp
-        pd = self.inertia @ error
-        tau = hold + pd
-        if (tau <= self._torque_high).all() and (tau >= self._torque_low).all():
-            return 1.0
-        scale = 1.0  # a loop over 7 floats is faster here than numpy's masked divisions
-        for p, h, low, high in zip(pd.tolist(), hold.tolist(), self._low_list, self._high_list):
+        pd, hold = (self.inertia @ error).tolist(), hold.tolist()  # loops over 7 floats are faster here than numpy's
+        if all(low <= h + p <= high for p, h, low, high in zip(pd, hold, self._low_list, self._high_list)):
+            return 1.0  # no motor saturates (NaN counts as saturated, as numpy's comparisons have it)
+        scale = 1.0
+        for p, h, low, high in zip(pd, hold, self._low_list, self._high_list):
             if p > 0.0:
                 scale = min(scale, (high - h) / p)
             elif p < 0.0:

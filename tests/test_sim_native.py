@@ -1,5 +1,6 @@
 """The native torque driver (mjteleop.sim.native) against today's Python PD: tracking in mm on the same commands,
-exact replay of files recorded with it, old files still replayed by the Python PD, rewind, the embedding API."""
+exact replay of files recorded with it, old files still replayed by the Python PD, rewind, the embedding API, and
+the batched physics steps (mjteleop.sim.batch) against the Python loop of mj_step, to the bit."""
 
 from __future__ import annotations
 

@@ -7,7 +7,8 @@ step (as it is there), that PD is linear in (q, qd): with ``M = W W^T`` (Cholesk
 tendon per arm joint whose coefficients are the columns ``w_k`` (set each control step in
 ``model.wrap_prm``), and the arm's own motors are retargeted at run time to those tendons as
 position-like actuators (gain kp, bias -kp * length - kd * velocity): ctrl_k = w_k^T (q* + kd / kp * qd*)
-is all that changes per physics step, a precomputed row written before each ``mj_step``. Gravity is
+is all that changes per physics step, a precomputed row per physics step, and the control step's physics steps
+run in one call into MuJoCo with those rows (:class:`mjteleop.sim.batch.PhysicsBatch`). Gravity is
 MuJoCo's ``gravcomp`` on every body the arm moves, routed through the arm joints' actuators
 (``actgravcomp``) so it counts against the motors' torque limits (``jnt_actfrcrange``, clipped
 joint by joint); Coriolis torques are left out. Nothing of this is in the recorded ``model_file``,
@@ -27,17 +28,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import mujoco
-import mujoco.rollout
 import numpy as np
 
 from mjteleop.sim.actuation import MOTOR, ActuationError, PDGains, TorqueDriver, _view, actuator_kind
 from mjteleop.sim.arm import Arm, joint_actuators
+from mjteleop.sim.batch import PhysicsBatch
 from mjteleop.sim.scene import Scene
 
 DRIVE_TENDON = "mjteleop_drive{}"  # the run-time model's tendons, one per arm joint
 _ARM_BODY_GRAVCOMP = 1.0
-_PHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value  # what rollout sets data from before the first physics step
-_USER = mujoco.mjtState.mjSTATE_USER.value  # the user inputs rollout writes before each physics step (ctrl first)
 
 
 def add_native_drive(spec: mujoco.MjSpec, joints: Sequence[str], actuators: Sequence[int]) -> None:
@@ -147,7 +146,8 @@ class NativeTorqueDriver(TorqueDriver):
     """:class:`TorqueDriver`'s joint PD run by MuJoCo's actuators on the drive tendons (see the module).
 
     Each control step (``begin``) factors the arm's inertia block, writes the tendons' coefficients
-    and precomputes the rows of controls; ``step`` then only writes a row before each ``mj_step``.
+    and precomputes the rows of controls; ``step`` then runs the physics steps with them in one call
+    (:class:`PhysicsBatch`), and ``advance`` writes the next row for a caller's own ``mj_step``.
     With "scale" saturation the PD is scaled for the whole control step by the Python PD's scale at
     its first physics step (where saturation peaks); later physics steps clip joint by joint.
     The driver retargets the arm's motors of the run-time model for good: one driver per model.
@@ -290,57 +290,3 @@ class NativeTorqueDriver(TorqueDriver):
         self.scale = scale
         self._rows_ctrl[:] = rows
 
-
-class PhysicsBatch:
-    """A control step's physics steps in one call into MuJoCo (``mujoco.rollout``), so Python runs once per control step.
-
-    ``run(rows)`` leaves ``data`` bit for bit as a Python loop of ``data.ctrl[actuators] = row; mj_step`` does:
-    rollout sets ``data`` from its own physics state and warmstart (no change), writes every user input
-    (ctrl with the row, the rest as they were: applied forces, mocap, equality switches) before each physics step,
-    and resets MuJoCo's warning counters, which are put back. Rollout stops at a step with a warning (the loop would
-    go on): then the control step runs again from its start in the Python loop.
-    """
-
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, steps: int, actuators: np.ndarray) -> None:
-        self.model, self.data, self.steps = model, data, steps
-        self._rollout = mujoco.rollout.Rollout(nthread=0)  # on this thread, with this data
-        self._models, self._datas = [model], [data]
-        self._start = np.zeros((1, mujoco.mj_stateSize(model, _PHYSICS)))
-        self._start_row = self._start[0]
-        self._warmstart = np.zeros(model.nv)
-        self.inputs = np.zeros((steps, mujoco.mj_stateSize(model, _USER)))  # before each physics step; ctrl is columns :nu
-        self._first = self.inputs[0]
-        self._rest = self.inputs[1:]
-        first = int(actuators[0])
-        contiguous = np.array_equal(actuators, np.arange(first, first + actuators.size))
-        self._columns = slice(first, first + actuators.size) if contiguous else np.asarray(actuators)
-        self._warnings = data.warning.number  # a view of data's warning counters
-        self._no_warnings = bytes(self._warnings.nbytes)
-
-    def run(self, rows: np.ndarray) -> None:
-        """``len(rows)`` (= steps) physics steps, the arm's actuators' ctrl set to each row in turn before each."""
-        model, data = self.model, self.data
-        mujoco.mj_getState(model, data, self._start_row, _PHYSICS)
-        mujoco.mj_getState(model, data, self._first, _USER)
-        self._rest[:] = self._first
-        self.inputs[:, self._columns] = rows
-        np.copyto(self._warmstart, data.qacc_warmstart)
-        warnings = self._warnings.tobytes()
-        self._rollout.rollout(self._models, self._datas, self._start, self.inputs, control_spec=_USER, skip_checks=True,
-                              nstep=self.steps, initial_warmstart=self._warmstart)
-        if self._warnings.tobytes() != self._no_warnings:  # rollout stopped early: redo the control step as a loop
-            self._loop(rows, warnings)
-        elif warnings != self._no_warnings:
-            self._warnings[:] = np.frombuffer(warnings, dtype=self._warnings.dtype)
-
-    def _loop(self, rows: np.ndarray, warnings: bytes) -> None:
-        """The control step again from its start as the Python loop, with the warning counters it began with
-        (only the arm's ctrl written before each step: after a warning's reset of data the other inputs stay reset)."""
-        model, data, columns = self.model, self.data, self._columns
-        mujoco.mj_setState(model, data, self._start_row, _PHYSICS)
-        mujoco.mj_setState(model, data, self._first, _USER)
-        data.qacc_warmstart[:] = self._warmstart
-        self._warnings[:] = np.frombuffer(warnings, dtype=self._warnings.dtype)
-        for row in rows:
-            data.ctrl[columns] = row
-            mujoco.mj_step(model, data)

@@ -267,8 +267,11 @@ class NativeTorqueDriver(TorqueDriver):
         tmp *= self.kd
         error += tmp
         pd, hold = (self.inertia @ error).tolist(), hold.tolist()  # loops over 7 floats are faster here than numpy's
-        if all(low <= h + p <= high for p, h, low, high in zip(pd, hold, self._low_list, self._high_list)):
-            return 1.0  # no motor saturates (NaN counts as saturated, as numpy's comparisons have it)
+        for p, h, low, high in zip(pd, hold, self._low_list, self._high_list):
+            if not low <= h + p <= high:  # NaN too, as numpy's comparisons have it
+                break
+        else:
+            return 1.0  # no motor saturates
         scale = 1.0
         for p, h, low, high in zip(pd, hold, self._low_list, self._high_list):
             if p > 0.0:

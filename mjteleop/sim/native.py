@@ -292,4 +292,3 @@ class NativeTorqueDriver(TorqueDriver):
         chol.take(self._coef_index, out=self._coef)
         self.scale = scale
         self._rows_ctrl[:] = rows
-

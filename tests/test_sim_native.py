@@ -259,3 +259,29 @@ def test_the_batched_physics_steps_leave_data_as_the_python_loop_does(envs, case
         assert np.array_equal(looped[key], batched[key]), key
     data.xfrc_applied[:] = 0.0
     data.warning.number[:] = 0
+
+
+def test_a_physics_batch_of_scattered_actuators_matches_the_loop(envs):
+    """PhysicsBatch on actuators that are no contiguous run, in no order (the gripper first), against the loop."""
+    from mjteleop.sim.batch import PhysicsBatch
+
+    env = envs["native"]
+    env.reset(1)
+    model, data = env.model, env.data
+    actuators = np.array([int(env.arm.gripper_actuator_id), int(env.arm.actuator_ids[4]), int(env.arm.actuator_ids[1])])
+    rows = data.ctrl[actuators] + np.random.default_rng(3).uniform(-0.05, 0.05, (10, 3))
+    start = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(model, data, start, mujoco.mjtState.mjSTATE_INTEGRATION)
+    qpos = data.qpos.copy()
+    for row in rows:
+        data.ctrl[actuators] = row
+        mujoco.mj_step(model, data)
+    looped = _after(data, model)
+    moved = np.abs(data.qpos - qpos).max()
+    mujoco.mj_setState(model, data, start, mujoco.mjtState.mjSTATE_INTEGRATION)
+    PhysicsBatch(model, data, len(rows), actuators).run(rows)
+    batched = _after(data, model)
+    print(f"10 physics steps of 3 scattered actuators: qpos moved up to {moved:.3g}, batched == looped")
+    assert moved > 1e-6
+    for key in looped:
+        assert np.array_equal(looped[key], batched[key]), key

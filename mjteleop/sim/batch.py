@@ -14,10 +14,10 @@ class PhysicsBatch:
     """A control step's physics steps in one call into MuJoCo (``mujoco.rollout``), so Python runs once per control step.
 
     ``run(rows)`` leaves ``data`` bit for bit as a Python loop of ``data.ctrl[actuators] = row; mj_step`` does:
-    rollout sets ``data`` from its own physics state and warmstart (no change), writes every user input
-    (ctrl with the row, the rest as they were: applied forces, mocap, equality switches) before each physics step,
-    and resets MuJoCo's warning counters, which are put back. Rollout stops at a step with a warning (the loop would
-    go on): then the control step runs again from its start in the Python loop.
+    rollout sets ``data`` from its own physics state and warmstart (no change); it writes every user input before
+    each physics step (ctrl with the row, the rest as they were: it would reset applied forces, mocap and equality
+    switches it is not given); it resets MuJoCo's warning counters, which are put back. Rollout stops after a physics
+    step that warned (the loop goes on): then the control step runs again from its start as the Python loop.
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, steps: int, actuators: np.ndarray) -> None:

@@ -56,7 +56,6 @@ class InPlaceQP:
         self.H = np.empty((nv, nv))
         self.c = np.empty(nv)
         self._diagonal = np.lib.stride_tricks.as_strided(self.H, shape=(nv,), strides=((nv + 1) * self.H.itemsize,))
-        self._shift = np.empty(1)  # damping + LM terms, added to the diagonal (an array: see _ConfigurationRows)
         self._W = np.empty((6 + nv, nv))
         self._f = np.empty(6 + nv)  # minus mink's stacked weighted errors
         self._W[6:] = posture_task.cost[:, None] * posture_task.compute_jacobian(configuration)  # constant
@@ -105,8 +104,9 @@ class InPlaceQP:
         W = self._W
         np.dot(W.T, W, out=self.H)
         np.dot(self._f, W, out=self.c)
-        self._shift[0] = self.damping + mu
-        np.add(self._diagonal, self._shift, out=self._diagonal)
+        # a Python float, not a 1-element array: broadcasting (1,) onto the strided diagonal takes numpy's slow
+        # general iterator (3 us in the loop), a scalar its fast loop; the same additions
+        np.add(self._diagonal, self.damping + mu, out=self._diagonal)
 
 
 class _FrameRows:
@@ -255,8 +255,8 @@ class _CollisionRows(_Rows):
     A pair within range gets mink's row, sign * normal . (J(to point) - J(from point)), with the
     sign folded into the normal (from - to instead of to - from) and a static first geom's zero
     Jacobian not computed. Pairs are grouped by the rigid body (weld) their moving geom rides
-    on; a group whose bounding sphere is provably farther than the detection distance from its
-    partner geom skips ``mj_geomDistance``, as mink would leave those rows empty too.
+    on; a pair whose moving geom is provably farther than the detection distance from its
+    partner geom skips ``mj_geomDistance``, as mink would leave its row empty too.
     """
 
     def __init__(self, limit: mink.CollisionAvoidanceLimit, configuration: mink.Configuration, dt: float) -> None:
@@ -279,23 +279,26 @@ class _CollisionRows(_Rows):
         super().bind(G, h)
         h[:] = np.inf
         for group in self.groups:  # everything a pair's row needs, looked up once
-            group.members = [(row, *self.pairs[row], G[row]) for row in group.rows]
+            group.members = [(limit, row, *self.pairs[row], G[row]) for limit, row in zip(group.limits, group.rows)]
         self.G_rows = list(G)
 
     def update(self) -> None:
-        limit, model, data, h = self.limit, self.model, self.data, self.h
+        limit, model, data, h, dt = self.limit, self.model, self.data, self.h, self.dt
         distmax = limit.collision_detection_distance
         min_dist = limit.minimum_distance_from_collisions
-        relaxation = limit.bound_relaxation
+        gain, relaxation = limit.gain, limit.bound_relaxation
         fromto, normal, jac1, jac2 = self.fromto, self.normal, self.jac1, self.jac2
         from_point, to_point = self.from_point, self.to_point
         geom_distance, jac, subtract, normalize, dot = (
             mujoco.mj_geomDistance, mujoco.mj_jac, np.subtract, mujoco.mju_normalize3, np.dot)
         written = []
         for group in self.groups:
-            if group.out_of_range():
+            gap = group.gap()
+            if gap > group.limit:
                 continue
-            for row, geom1, geom2, body1, body2, static1, G_row in group.members:
+            for pair_limit, row, geom1, geom2, body1, body2, static1, G_row in group.members:
+                if gap > pair_limit:  # this pair's moving geom is out of range (its bound from the group's anchor)
+                    continue
                 dist = geom_distance(model, data, geom1, geom2, distmax, fromto)
                 if abs(dist - distmax) < 1e-12:
                     continue
@@ -313,7 +316,7 @@ class _CollisionRows(_Rows):
                 else:
                     dot(normal, jac2, out=G_row)
                 # mink: gain * (dist - min_dist) / dt + relaxation
-                h[row] = (limit.gain * (dist - min_dist) / self.dt) + relaxation if dist > min_dist else relaxation
+                h[row] = (gain * (dist - min_dist) / dt) + relaxation if dist > min_dist else relaxation
                 written.append(row)
         for row in self.written:
             if row not in written:
@@ -323,55 +326,67 @@ class _CollisionRows(_Rows):
 
 
 class _PairGroup:
-    """Collision pairs between the geoms of one weld and one other geom, behind one sphere test.
+    """Collision pairs between the geoms of one weld and one other geom, behind one distance test.
 
-    The sphere is centred on one of the weld's geoms (the one nearest the middle of them all),
-    whose world position MuJoCo's kinematics already gives, and holds every geom of the group.
+    The test measures how far one of the weld's geoms (the anchor, the one nearest the middle of
+    them all, whose world position MuJoCo's kinematics already gives) is from the other geom, as
+    a "gap" in units that need no square root. Each pair's moving geom is rigid with the anchor,
+    so the anchor's distance minus the geom's offset from it and its bounding radius bounds the
+    geom's distance from below: a pair is out of range when the gap exceeds its limit, the group
+    when the gap exceeds the largest of them.
     """
 
-    def __init__(self, rows: list[int], model: mujoco.MjModel, data: mujoco.MjData, anchor: int, radius: float,
+    def __init__(self, rows: list[int], model: mujoco.MjModel, data: mujoco.MjData, anchor: int, reaches: list[float],
                  other: int) -> None:
-        self.rows, self.radius = rows, radius
-        self.members: list[tuple] = []  # (row, geom1, geom2, body1, body2, geom1 static, G row), set by the rows' bind
+        self.rows = rows
+        self.members: list[tuple] = []  # (limit, row, geom1, geom2, body1, body2, geom1 static, G row), set by bind
         self.anchor_xpos = data.geom_xpos[anchor]
         self.other_xmat, self.other_xpos = data.geom_xmat[other], data.geom_xpos[other]
         kind = int(model.geom_type[other])
         self.box = model.geom_size[other].tolist() if kind == int(mujoco.mjtGeom.mjGEOM_BOX) else None
         self.plane = kind == int(mujoco.mjtGeom.mjGEOM_PLANE)
-        self.other_radius = float(model.geom_rbound[other])
-        self.unbounded = not np.isfinite(radius)  # a moving geom without a bounding sphere (a plane)
+        other_radius = float(model.geom_rbound[other])
+        # a moving geom without a bounding sphere (a plane), or a sphere test against an unbounded geom (a height
+        # field): never skipped
+        self.unbounded = not all(np.isfinite(reaches)) or (self.box is None and not self.plane and other_radius <= 0.0)
+        if self.plane:  # the gap is the anchor's height above the plane
+            self.limits = list(reaches)
+        elif self.box is None:  # the squared distance between the centres
+            self.limits = [(reach + other_radius) ** 2 for reach in reaches]
+        else:  # the squared distance from the anchor to the box
+            self.limits = [reach * reach for reach in reaches]
+        if self.unbounded:
+            self.limits = [np.inf] * len(rows)
+        self.limit = max(self.limits)
         # a static geom's pose never changes: read it once (data holds the kinematics of _pair_groups)
         static = model.body_weldid[model.geom_bodyid[other]] == 0
         self.other_pose = (data.geom_xpos[other].tolist(), data.geom_xmat[other].tolist()) if static else None
 
-    def out_of_range(self) -> bool:
-        """True when every geom of the group is farther than the detection distance from the other geom."""
+    def gap(self) -> float:
+        """The anchor's distance measure from the other geom (-inf when nothing can be skipped)."""
         if self.unbounded:
-            return False
+            return -np.inf
         a = self.anchor_xpos.tolist()
         o, m = self.other_pose if self.other_pose is not None else (self.other_xpos.tolist(), self.other_xmat.tolist())
-        x, y, z = a[0] - o[0], a[1] - o[1], a[2] - o[2]  # the sphere's centre relative to the other geom
+        x, y, z = a[0] - o[0], a[1] - o[1], a[2] - o[2]  # the anchor relative to the other geom
         if self.box is None and not self.plane:
-            if self.other_radius <= 0.0:  # unbounded (a height field): never skipped
-                return False
-            reach = self.radius + self.other_radius
-            return x * x + y * y + z * z > reach * reach
+            return x * x + y * y + z * z
         u = m[0] * x + m[3] * y + m[6] * z  # into the other geom's frame
         v = m[1] * x + m[4] * y + m[7] * z
         w = m[2] * x + m[5] * y + m[8] * z
         if self.plane:  # height above the plane (its z axis)
-            return w > self.radius
-        gap = 0.0  # squared distance from the centre to the box
+            return w
+        gap = 0.0  # squared distance from the anchor to the box
         for offset, half in ((u, self.box[0]), (v, self.box[1]), (w, self.box[2])):
             excess = abs(offset) - half
             if excess > 0.0:
                 gap += excess * excess
-        return gap > self.radius * self.radius
+        return gap
 
 
 def _pair_groups(model: mujoco.MjModel, data: mujoco.MjData, pairs: list[tuple[int, int]], reach: float) -> list[_PairGroup]:
-    """Group the pairs by (weld of the moving geom, other geom); each group's sphere holds its moving geoms
-    grown by ``reach``."""
+    """Group the pairs by (weld of the moving geom, other geom); each pair's reach is how far its moving geom's
+    bounding sphere, grown by ``reach``, extends from the group's anchor."""
     mujoco.mj_kinematics(model, data)
     weld = model.body_weldid[model.geom_bodyid]
     by_key: dict[tuple[int, int], list[tuple[int, int]]] = {}
@@ -386,6 +401,6 @@ def _pair_groups(model: mujoco.MjModel, data: mujoco.MjData, pairs: list[tuple[i
         anchor = int(moving[np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1))])
         bounds = model.geom_rbound[moving]
         offsets = np.linalg.norm(centres - data.geom_xpos[anchor], axis=1)
-        radius = float(np.max(offsets + bounds)) if np.all(bounds > 0.0) else np.inf
-        groups.append(_PairGroup(rows, model, data, anchor, radius + reach, int(other)))
+        reaches = [float(r) + reach if bound > 0.0 else np.inf for r, bound in zip(offsets + bounds, bounds)]
+        groups.append(_PairGroup(rows, model, data, anchor, reaches, int(other)))
     return groups

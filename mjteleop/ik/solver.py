@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 
 from mjteleop.ik.mink_import import mink
+from mjteleop.ik.daqp_direct import direct_daqp
 from mjteleop.ik.qp import InPlaceQP
 from mjteleop.sim.arm import Arm
 
@@ -80,6 +81,9 @@ class DifferentialIK:
         self.frame_task.set_target(mink.SE3.identity())  # solve() writes each target into it
         self.qp = InPlaceQP(self.configuration, self.frame_task, self.posture_task, self.limits, dt, settings.damping)
         self._velocity = np.empty(model.nv)
+        self._sense = np.zeros(self.qp.h.size, dtype=np.intc)  # every row an inequality; daqp.solve would allocate it
+        qp = self.qp  # daqp's C solver on the QP's own arrays (None: this daqp's structs are not known; daqp.solve)
+        self._daqp = direct_daqp(qp.H, qp.c, qp.G, qp.h, qp.lower) if qp.h.size else None
         self._dt = np.full(model.nv, dt)  # an array: numpy converts a Python scalar on every call
         self._qpos = self.configuration.data.qpos
         adr = arm.qpos_adr
@@ -98,7 +102,8 @@ class DifferentialIK:
 
         mink's tasks and limits define the QP and :class:`~mjteleop.ik.qp.InPlaceQP` builds
         exactly ``mink.build_ik``'s (H, c, G, h) in arrays it reuses; daqp (qpsolvers' daqp
-        backend, called directly) solves it. A QP without a solution (mink's NoSolutionFound
+        backend, called directly: its C function on those arrays, :mod:`~mjteleop.ik.daqp_direct`)
+        solves it. A QP without a solution (mink's NoSolutionFound
         case) or a non-finite one keeps the previous targets and counts a failure instead of
         raising into the control loop.
         """
@@ -108,8 +113,10 @@ class DifferentialIK:
         H, c, G, h = self.qp.build()
         if h.size == 0:
             delta, exitflag = np.linalg.solve(H, -c), 1
+        elif self._daqp is not None:
+            delta, exitflag = self._daqp.solve()
         else:
-            delta, _, exitflag, _ = daqp.solve(H, c, G, h, self.qp.lower)
+            delta, _, exitflag, _ = daqp.solve(H, c, G, h, self.qp.lower, self._sense)
         if exitflag < 1 or not math.isfinite(np.dot(delta, delta)):  # a NaN or inf anywhere (or an absurd step)
             self.failures += 1
             return self.joint_targets

@@ -3,10 +3,14 @@
 Run: python benchmarks/bench_ik.py [--steps N] [--repeats N] [--profile] [--py-spy]. Times
 ``DifferentialIK.solve`` calls during the scripted Lift loop as ``bench_core.py`` does (episodes
 back to back, scripted expert, physics in between), for both IKs in one process, interleaved, and
-checks that both give the same joint targets at every step. Then a per-part table: each part of
-the solve timed on its own over the inputs the loop recorded (the configuration and target of
-each step). ``--profile`` adds cProfile's top functions of each loop, ``--py-spy`` py-spy's
-(``pip install ".[bench]"``), sampled in a child process.
+checks that both give the same joint targets at every step. Then per-part tables: the in-place
+solve's parts timed inside the loop (with the same solve run again at once, caches warm, beside
+it: what the physics steps in between cost it), and each part of either solve timed on its own over
+the inputs the loop recorded (the configuration and target of each step). ``--profile`` adds
+cProfile's top functions of each loop, ``--py-spy`` py-spy's (``pip install ".[bench]"``), sampled
+in a child process. ``--ab OLD_TREE`` instead times the solve in the loop with another checkout's
+mjteleop and this one's, in fresh interpreters in turn (``--repeats`` rounds), and checks that both
+give the same joint targets.
 """
 
 from __future__ import annotations
@@ -14,6 +18,9 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import json
+import os
+import math
 import pstats
 import shutil
 import subprocess
@@ -160,7 +167,7 @@ def parts_after(solver: DifferentialIK, inputs: list) -> dict[str, list[float]]:
         _clock(parts, "H = W^T W, c", qp.objective, mu)
         for block in qp.rows:
             _clock(parts, f"{type(block).__name__[1:]}", block.update)
-        delta, *_ = _clock(parts, "daqp.solve", daqp.solve, qp.H, qp.c, qp.G, qp.h, qp.lower)
+        delta, _ = _clock(parts, "daqp (its C function, direct)", solver._daqp.solve)
         start = time.perf_counter()
         np.divide(delta, solver.dt, out=velocity)
         mujoco.mj_integratePos(model, data.qpos, velocity, solver.dt)
@@ -169,6 +176,72 @@ def parts_after(solver: DifferentialIK, inputs: list) -> dict[str, list[float]]:
         parts.setdefault("integrate (mj_integratePos, mj_kinematics, mj_comPos)", []).append(
             (time.perf_counter() - start) * 1e6)
     return parts
+
+
+def parts_in_loop(env: TeleopEnv, steps: int) -> tuple[dict[str, list[float]], np.ndarray]:
+    """The in-place solve's parts timed inside the scripted Lift loop (after the physics, as the loop runs them),
+    and its joint targets, which must be the real solve's; plus each solve run again at once from the same state
+    (caches warm: the difference is what the 25 physics steps in between cost the solve)."""
+    solver = env.ik.solver
+    qp, direct, model, data = solver.qp, solver._daqp, solver.model, solver.configuration.data
+    parts: dict[str, list[float]] = {}
+    targets = []
+    clock = time.perf_counter
+
+    def solve_in_parts(position, quat):
+        start = now = clock()
+        marks = []
+        wxyz_xyz = solver.frame_task.transform_target_to_world.wxyz_xyz
+        wxyz_xyz[:4] = quat
+        wxyz_xyz[4:] = position
+        marks.append(("target write", clock()))
+        mu = qp.frame_rows.update()
+        marks.append(("frame task rows (mj_jacSite, mink's native SE3 ops, 2 dgemm)", clock()))
+        mu += qp.posture_rows()
+        marks.append(("posture task rows", clock()))
+        qp.objective(mu)
+        marks.append(("H = W^T W, c, diagonal", clock()))
+        for block in qp.rows:
+            block.update()
+            marks.append((type(block).__name__[1:], clock()))
+        delta, exitflag = direct.solve()
+        marks.append(("daqp (its C function, direct)", clock()))
+        assert exitflag >= 1 and math.isfinite(sum(delta.tolist()))
+        np.divide(delta, solver._dt, out=solver._velocity)
+        mujoco.mj_integratePos(model, data.qpos, solver._velocity, solver.dt)
+        marks.append(("integrate (divide, mj_integratePos)", clock()))
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        marks.append(("mj_kinematics + mj_comPos", clock()))
+        result = solver.joint_targets
+        marks.append(("joint targets copy", clock()))
+        for name, mark in marks:
+            parts.setdefault(name, []).append((mark - now) * 1e6)
+            now = mark
+        parts.setdefault("whole solve, timed in parts", []).append((now - start) * 1e6)
+        snapshot = solver.snapshot()
+        solver.restore(state)
+        again = clock()
+        solve(position, quat)
+        parts.setdefault("the same solve again at once (warm caches)", []).append((clock() - again) * 1e6)
+        solver.restore(snapshot)
+        targets.append(result.copy())
+        return result
+
+    solve = solver.solve
+    state = None
+
+    def remember_then_solve(position, quat):
+        nonlocal state
+        state = solver.snapshot()
+        return solve_in_parts(position, quat)
+
+    solver.solve = remember_then_solve
+    try:
+        timed_loop(env, steps)
+    finally:
+        solver.solve = solve
+    return parts, np.array(targets)
 
 
 def profile_loop(env: TeleopEnv, steps: int, top: int = 12) -> str:
@@ -224,14 +297,61 @@ def _short(frame: str) -> str:
     return f"{name} ({Path(where.rstrip(')').split(':')[0]).name})" if where else name
 
 
+AB_CHILD = r"""
+import json, sys
+sys.path.insert(0, sys.argv[1])
+from bench_ik import timed_loop
+from mjteleop.env import TeleopEnv
+env = TeleopEnv("lift")
+timed_loop(env, 200)
+times, targets, _, _ = timed_loop(env, int(sys.argv[2]))
+print(json.dumps({"median": float(np.median(times)), "p99": float(np.percentile(times, 99)), "targets": targets.tolist()}))
+""".replace("import json, sys", "import json, sys\nimport numpy as np")
+
+
+def ab(old: Path, new: Path, rounds: int, steps: int) -> None:
+    """The solve in the scripted Lift loop (bench_core's timing) with two checkouts' mjteleop, in fresh interpreters
+    run in turn (a busy moment of the shared machine slows both); the best round of each, and whether both gave
+    the same joint targets."""
+    here = str(Path(__file__).resolve().parent)
+    results: dict[str, list[dict]] = {"old": [], "new": []}
+    for round_ in range(rounds):
+        order = (("old", old), ("new", new)) if round_ % 2 == 0 else (("new", new), ("old", old))
+        for name, tree in order:
+            env = dict(os.environ, PYTHONPATH=str(tree))
+            out = subprocess.run([sys.executable, "-c", AB_CHILD, here, str(steps)], capture_output=True, text=True,
+                                 check=True, env=env, cwd=tree.parent).stdout
+            results[name].append(json.loads(out.splitlines()[-1]))
+    rows = []
+    for name, tree in (("old", old), ("new", new)):
+        runs = results[name]
+        rows.append((f"median ({name}: {tree})", f"{min(r['median'] for r in runs):.1f} us",
+                     "runs: " + ", ".join(f"{r['median']:.0f}" for r in runs)))
+        rows.append((f"p99 ({name})", f"{min(r['p99'] for r in runs):.1f} us",
+                     "runs: " + ", ".join(f"{r['p99']:.0f}" for r in runs)))
+    best = {name: min(r["median"] for r in results[name]) for name in results}
+    best99 = {name: min(r["p99"] for r in results[name]) for name in results}
+    rows.append(("old / new", f"{best['old'] / best['new']:.2f}x", f"p99 {best99['old'] / best99['new']:.2f}x"))
+    same = all(r["targets"] == results["old"][0]["targets"] for r in results["old"] + results["new"])
+    rows.append(("same joint targets, every run", "yes" if same else "NO", ""))
+    load = Path("/proc/loadavg").read_text().split()[:3]
+    print_table(f"IK solve in the scripted Lift loop, A/B, {steps} steps x {rounds} rounds (load average {' '.join(load)})",
+                rows)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=1500)
     parser.add_argument("--repeats", type=int, default=3, help="interleaved runs of each IK; the best is reported")
     parser.add_argument("--profile", action="store_true", help="cProfile of one loop of each IK")
     parser.add_argument("--py-spy", action="store_true", help="py-spy samples of one loop of each IK")
+    parser.add_argument("--ab", metavar="OLD_TREE", type=Path,
+                        help="only: the solve in the loop with OLD_TREE's mjteleop vs this one's, fresh interpreters in turn")
     parser.add_argument("--loop-only", choices=VARIANTS, help=argparse.SUPPRESS)  # the py-spy child
     args = parser.parse_args()
+    if args.ab:
+        ab(args.ab, Path(__file__).resolve().parents[1], args.repeats, args.steps)
+        return
     if args.loop_only:
         env = before_env() if args.loop_only == "before" else TeleopEnv("lift")
         timed_loop(env, args.steps)
@@ -268,6 +388,12 @@ def main() -> None:
     print_table(f"IK solve in the scripted Lift loop, {args.steps} steps x {args.repeats} (load average {' '.join(load)})",
                 rows)
 
+    print()
+    parts, in_parts = parts_in_loop(envs["after"], args.steps)
+    rows = [(part, f"{np.median(t):.1f} us", f"mean {np.mean(t):.1f}, p99 {np.percentile(t, 99):.1f} us")
+            for part, t in parts.items()]
+    rows.append(("same joint targets as the solve", "yes" if np.array_equal(in_parts, targets["after"]) else "NO", ""))
+    print_table(f"after: parts of one solve, timed inside the loop ({args.steps} steps)", rows)
     print()
     for name, parts_of in (("before", parts_before), ("after", parts_after)):
         parts = parts_of(envs[name].ik.solver, inputs["after"])

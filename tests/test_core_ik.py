@@ -350,6 +350,77 @@ def test_the_qp_built_in_place_on_a_whole_model_with_a_free_cube_is_mink_build_i
     assert differing == 0
 
 
+# -- daqp's C function called on the QP's arrays; collision pairs skipped without mj_geomDistance ----------------
+
+
+def _rebuilt_qps(env, task, random_commands):
+    """Each recorded solve's QP rebuilt in place (the solver's arrays hold it after each yield)."""
+    solver = env.ik.solver
+    for q, position, quat, _ in _recorded_solves(env, task, 300, random_commands):
+        solver.configuration.update(q)
+        wxyz_xyz = solver.frame_task.transform_target_to_world.wxyz_xyz
+        wxyz_xyz[:4] = quat
+        wxyz_xyz[4:] = position
+        yield solver.qp.build()
+
+
+@pytest.mark.parametrize("task", ["lift", "stack"])
+def test_daqps_c_function_called_directly_solves_the_loops_qps_as_daqp_solve_does(task):
+    env = TeleopEnv(task)
+    solver = env.ik.solver
+    assert solver._daqp is not None  # this install's daqp has the structs daqp_direct knows: the fast path runs
+    solved, differing, iterations = 0, 0, []
+    for random_commands in (False, True):
+        for H, c, G, h in _rebuilt_qps(env, task, random_commands):
+            expected, _, flag, info = daqp.solve(H, c, G, h, np.full(h.size, -1e30))
+            x, direct_flag = solver._daqp.solve()
+            differing += not (direct_flag == flag and np.array_equal(x, expected))
+            solved += 1
+            iterations.append(info["iterations"])
+    print(f"{task}: {solved} QPs (daqp iterations up to {max(iterations)}, mean {np.mean(iterations):.2f}), "
+          f"{differing} solved differently by the direct call")
+    assert differing == 0
+    assert max(iterations) >= 3  # QPs with active constraints, not only unconstrained steps
+
+
+def test_a_daqp_whose_structs_are_not_known_is_called_through_daqp_solve_with_the_same_targets(monkeypatch):
+    from mjteleop.ik import daqp_direct
+
+    direct = TeleopEnv("lift")
+    monkeypatch.setattr(daqp_direct, "_DEFAULTS", ((0, "d", 2e-6),))  # a settings struct this module does not know
+    wrapped = TeleopEnv("lift")
+    assert direct.ik.solver._daqp is not None and wrapped.ik.solver._daqp is None
+    targets = {}
+    for name, env in (("direct", direct), ("wrapped", wrapped)):
+        targets[name] = [records[3] for records in _recorded_solves(env, "lift", 300, random_commands=True)]
+    same = sum(np.array_equal(a, b) for a, b in zip(targets["direct"], targets["wrapped"]))
+    print(f"{same} of {len(targets['direct'])} joint targets the same through daqp.solve as through the direct call")
+    assert same == len(targets["direct"]) == len(targets["wrapped"])
+
+
+@pytest.mark.parametrize("task", ["lift", "stack"])
+def test_collision_pairs_skipped_by_their_anchor_bound_are_out_of_range(task):
+    env = TeleopEnv(task)
+    solver = env.ik.solver
+    rows = next(block for block in solver.qp.rows if type(block).__name__ == "_CollisionRows")
+    model, data = solver.model, solver.configuration.data
+    distmax = rows.limit.collision_detection_distance
+    pair_skips, group_skips, wrong = 0, 0, 0
+    for q, *_ in _recorded_solves(env, task, 400, random_commands=False):
+        solver.configuration.update(q)
+        for group in rows.groups:
+            gap = group.gap()
+            for pair_limit, _, geom1, geom2, *_ in group.members:
+                if gap > pair_limit:
+                    group_skips += gap > group.limit
+                    pair_skips += gap <= group.limit  # skipped by the pair's own bound, not the group's
+                    wrong += abs(mujoco.mj_geomDistance(model, data, geom1, geom2, distmax, None) - distmax) >= 1e-12
+    print(f"{task}: {group_skips} pairs skipped with their group, {pair_skips} by their own bound; "
+          f"{wrong} of them within the detection distance")
+    assert wrong == 0
+    assert pair_skips > 100 and group_skips > 100
+
+
 STARTUP_CHILD = """
 import sys
 import numpy as np

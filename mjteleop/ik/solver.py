@@ -117,7 +117,7 @@ class DifferentialIK:
             delta, exitflag = self._daqp.solve()
         else:
             delta, _, exitflag, _ = daqp.solve(H, c, G, h, self.qp.lower, self._sense)
-        if exitflag < 1 or not math.isfinite(np.dot(delta, delta)):  # a NaN or inf anywhere (or an absurd step)
+        if exitflag < 1 or not math.isfinite(sum(delta.tolist())):  # a NaN or inf anywhere (Python floats: no ufunc call)
             self.failures += 1
             return self.joint_targets
         # Configuration.integrate_inplace's arithmetic, then only the kinematics the next QP reads.

@@ -383,11 +383,15 @@ def test_daqps_c_function_called_directly_solves_the_loops_qps_as_daqp_solve_doe
     assert max(iterations) >= 3  # QPs with active constraints, not only unconstrained steps
 
 
-def test_a_daqp_whose_structs_are_not_known_is_called_through_daqp_solve_with_the_same_targets(monkeypatch):
+@pytest.mark.parametrize("unknown", ["release", "settings"])
+def test_a_daqp_whose_structs_are_not_known_is_called_through_daqp_solve_with_the_same_targets(monkeypatch, unknown):
     from mjteleop.ik import daqp_direct
 
     direct = TeleopEnv("lift")
-    monkeypatch.setattr(daqp_direct, "_DEFAULTS", ((0, "d", 2e-6),))  # a settings struct this module does not know
+    if unknown == "release":
+        monkeypatch.setattr(daqp_direct, "KNOWN_RELEASES", frozenset({"0.0.1"}))
+    else:
+        monkeypatch.setattr(daqp_direct, "_DEFAULTS", ((0, "d", 2e-6),))  # a settings struct this module does not know
     wrapped = TeleopEnv("lift")
     assert direct.ik.solver._daqp is not None and wrapped.ik.solver._daqp is None
     targets = {}

@@ -8,16 +8,22 @@ which the extension module exports. :class:`DirectDAQP` calls that function thro
 the problem, settings and result structs built once over the QP's own arrays, and its settings
 are daqp's own defaults (``daqp_default_settings``, the same numbers as ``daqp.solve``'s keyword
 defaults), so it returns the same solution, bit for bit. Where the structs might not be the ones
-this was written against (daqp's defaults read back differently, or a check QP gives another
-answer than ``daqp.solve``), :func:`direct_daqp` returns None and the caller keeps ``daqp.solve``.
+this was written against (another daqp release than those checked, daqp's defaults read back
+differently, or a check QP gives another answer than ``daqp.solve``), :func:`direct_daqp` returns
+None and the caller keeps ``daqp.solve``.
 """
 
 from __future__ import annotations
 
 import ctypes
+import functools
+from importlib.metadata import PackageNotFoundError, version
 
 import daqp
 import numpy as np
+
+# daqp releases whose structs below were read back and checked (a wrong layout would crash, not fail a check)
+KNOWN_RELEASES = frozenset({"0.11.0"})
 
 # daqp's structs (include/types.h, include/api.h), as 64-bit words:
 # DAQPProblem: int n, m, ms; double *H, *f, *A, *bupper, *blower; int *sense, *break_points; int nh, problem_type
@@ -72,6 +78,8 @@ class DirectDAQP:
 
 def direct_daqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, bupper: np.ndarray, blower: np.ndarray) -> DirectDAQP | None:
     """A :class:`DirectDAQP` over these arrays, or None where this daqp's structs are not the known ones."""
+    if _release() not in KNOWN_RELEASES:
+        return None
     try:
         library = ctypes.CDLL(daqp.__file__)
         function, defaults = library.daqp_quadprog, library.daqp_default_settings
@@ -88,6 +96,15 @@ def direct_daqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, bupper: np.ndarray,
     if not _agrees(function, settings):
         return None
     return DirectDAQP(function, settings, H, f, A, bupper, blower)
+
+
+@functools.cache
+def _release() -> str | None:
+    """The installed daqp's version (None when it has no distribution metadata)."""
+    try:
+        return version("daqp")
+    except PackageNotFoundError:
+        return None
 
 
 def _agrees(function, settings: ctypes.Array) -> bool:

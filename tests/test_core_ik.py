@@ -391,7 +391,7 @@ def test_a_daqp_whose_structs_are_not_known_is_called_through_daqp_solve_with_th
     if unknown == "release":
         monkeypatch.setattr(daqp_direct, "KNOWN_RELEASES", frozenset({"0.0.1"}))
     else:
-        monkeypatch.setattr(daqp_direct, "_DEFAULTS", ((0, "d", 2e-6),))  # a settings struct this module does not know
+        monkeypatch.setitem(daqp_direct._DEFAULTS, "primal_tol", 2e-6)  # a settings struct this module does not know
     wrapped = TeleopEnv("lift")
     assert direct.ik.solver._daqp is not None and wrapped.ik.solver._daqp is None
     targets = {}

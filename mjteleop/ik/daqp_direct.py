@@ -25,27 +25,46 @@ import numpy as np
 # daqp releases whose structs below were read back and checked (a wrong layout would crash, not fail a check)
 KNOWN_RELEASES = frozenset({"0.11.0"})
 
-# daqp's structs (include/types.h, include/api.h), as 64-bit words:
-# DAQPProblem: int n, m, ms; double *H, *f, *A, *bupper, *blower; int *sense, *break_points; int nh, problem_type
-_PROBLEM_WORDS = 10
-# DAQPResult: double *x, *lam; double fval, soft_slack; int exitflag, iter, nodes; double solve_time, setup_time
-_RESULT_WORDS = 32  # 8 used; the rest is room, should a later daqp add fields
-_EXITFLAG = 8  # int32 index of exitflag
-# DAQPSettings as daqp_default_settings writes it: (offset, type, value) for every field, daqp.solve's defaults
-_DEFAULTS = (
-    (0, "d", 1e-6), (8, "d", 1e-12), (16, "d", 1e-11), (24, "d", 1e-8), (32, "d", 1e-14),  # primal .. progress tol
-    (40, "i", 10), (44, "i", 10000), (48, "d", 1e30),  # cycle tol, iteration limit, fval bound
-    (56, "d", -1e-6), (64, "d", -1.0), (72, "d", 1e-6),  # eps_prox, eta_prox, rho_soft
-    (80, "d", 0.0), (88, "d", 0.0), (96, "d", 3.7e-11), (104, "d", 1e-9),  # rel/abs subopt, sing tol, refactor tol
-    (112, "d", 0.0), (120, "d", 0.0), (128, "i", 0), (132, "i", 1),  # time limit, w_soft, eq_reduction, presolve
-)
-_SETTINGS_BYTES = 512  # 136 used
+_int, _double, _pointer = ctypes.c_int, ctypes.c_double, ctypes.c_void_p
+
+
+class _Problem(ctypes.Structure):
+    """daqp's DAQPProblem (include/types.h)."""
+
+    _fields_ = [("n", _int), ("m", _int), ("ms", _int), ("H", _pointer), ("f", _pointer), ("A", _pointer),
+                ("bupper", _pointer), ("blower", _pointer), ("sense", _pointer), ("break_points", _pointer),
+                ("nh", _int), ("problem_type", _int)]
+
+
+class _Result(ctypes.Structure):
+    """daqp's DAQPResult (include/api.h), with room after it should a later daqp add fields."""
+
+    _fields_ = [("x", _pointer), ("lam", _pointer), ("fval", _double), ("soft_slack", _double), ("exitflag", _int),
+                ("iter", _int), ("nodes", _int), ("solve_time", _double), ("setup_time", _double),
+                ("room", ctypes.c_char * 192)]
+
+
+class _Settings(ctypes.Structure):
+    """daqp's DAQPSettings (include/types.h), with room after it."""
+
+    _fields_ = [("primal_tol", _double), ("dual_tol", _double), ("zero_tol", _double), ("pivot_tol", _double),
+                ("progress_tol", _double), ("cycle_tol", _int), ("iter_limit", _int), ("fval_bound", _double),
+                ("eps_prox", _double), ("eta_prox", _double), ("rho_soft", _double), ("rel_subopt", _double),
+                ("abs_subopt", _double), ("sing_tol", _double), ("refactor_tol", _double), ("time_limit", _double),
+                ("w_soft", _double), ("eq_reduction", _int), ("presolve", _int), ("room", ctypes.c_char * 256)]
+
+
+# daqp.solve's keyword defaults (daqp 0.11.0), which daqp_default_settings must write for the direct call to match
+_DEFAULTS = {"primal_tol": 1e-6, "dual_tol": 1e-12, "zero_tol": 1e-11, "pivot_tol": 1e-8, "progress_tol": 1e-14,
+             "cycle_tol": 10, "iter_limit": 10000, "fval_bound": 1e30, "eps_prox": -1e-6, "eta_prox": -1.0,
+             "rho_soft": 1e-6, "rel_subopt": 0.0, "abs_subopt": 0.0, "sing_tol": 3.7e-11, "refactor_tol": 1e-9,
+             "time_limit": 0.0, "w_soft": 0.0, "eq_reduction": 0, "presolve": 1}
 
 
 class DirectDAQP:
     """``daqp.solve(H, f, A, bupper, blower)`` for arrays whose memory stays put; :meth:`solve` reads them as they are."""
 
-    def __init__(self, function, settings: ctypes.Array, H: np.ndarray, f: np.ndarray, A: np.ndarray,
+    def __init__(self, function, settings: _Settings, H: np.ndarray, f: np.ndarray, A: np.ndarray,
                  bupper: np.ndarray, blower: np.ndarray) -> None:
         for array in (H, f, A, bupper, blower):
             if array.dtype != np.float64 or not array.flags.c_contiguous:
@@ -55,25 +74,22 @@ class DirectDAQP:
         self._out = np.zeros(n + m)  # x | lam, zeroed before each solve as daqp.solve's fresh arrays are
         self.x = self._out[:n]
         self._sense = np.zeros(m, dtype=np.intc)  # every row an inequality
-        self._problem = np.zeros(_PROBLEM_WORDS, dtype=np.int64)
-        ints = self._problem.view(np.int32)
-        ints[0], ints[1], ints[2] = n, m, m - A.shape[0]
-        self._problem[2:9] = [H.ctypes.data, f.ctypes.data, A.ctypes.data, bupper.ctypes.data, blower.ctypes.data,
-                              self._sense.ctypes.data, 0]  # no break points: nh = 0, problem_type = 0 (a QP)
-        self._result = np.zeros(_RESULT_WORDS, dtype=np.int64)
-        self._result[:2] = [self.x.ctypes.data, self._out[n:].ctypes.data]
-        self._result_tail = self._result[2:]  # fval .. setup_time, zeroed before each solve
-        self._exitflag = self._result.view(np.int32)[_EXITFLAG:_EXITFLAG + 1]
+        self._problem = _Problem(n=n, m=m, ms=m - A.shape[0], H=H.ctypes.data, f=f.ctypes.data, A=A.ctypes.data,
+                                 bupper=bupper.ctypes.data, blower=blower.ctypes.data, sense=self._sense.ctypes.data,
+                                 break_points=None, nh=0, problem_type=0)  # a QP, no hierarchy
+        self._result = _Result(x=self.x.ctypes.data, lam=self._out[n:].ctypes.data)
+        # fval .. setup_time as bytes, zeroed before each solve as daqp.solve's fresh struct is (one numpy call)
+        self._result_fields = np.frombuffer(self._result, dtype=np.uint8)[_Result.fval.offset:_Result.room.offset]
         self._settings = settings
-        self._args = (self._result.ctypes.data, self._problem.ctypes.data, ctypes.addressof(settings))
+        self._args = (ctypes.byref(self._result), ctypes.byref(self._problem), ctypes.byref(settings))
         self._function = function
 
     def solve(self) -> tuple[np.ndarray, int]:
         """(x, exitflag) of the QP as its arrays are now; x is reused by the next solve."""
         self._out.fill(0.0)
-        self._result_tail.fill(0)
+        self._result_fields.fill(0)
         self._function(*self._args)
-        return self.x, int(self._exitflag[0])
+        return self.x, self._result.exitflag
 
 
 def direct_daqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, bupper: np.ndarray, blower: np.ndarray) -> DirectDAQP | None:
@@ -85,15 +101,12 @@ def direct_daqp(H: np.ndarray, f: np.ndarray, A: np.ndarray, bupper: np.ndarray,
         function, defaults = library.daqp_quadprog, library.daqp_default_settings
     except (OSError, AttributeError):
         return None
-    function.argtypes = [ctypes.c_void_p] * 3
+    function.argtypes = [ctypes.POINTER(_Result), ctypes.POINTER(_Problem), ctypes.POINTER(_Settings)]
     function.restype = ctypes.c_int
-    defaults.argtypes = [ctypes.c_void_p]
-    settings = ctypes.create_string_buffer(_SETTINGS_BYTES)
-    defaults(settings)
-    raw = settings.raw
-    if any(np.frombuffer(raw, dtype=kind, count=1, offset=offset)[0] != value for offset, kind, value in _DEFAULTS):
-        return None
-    if not _agrees(function, settings):
+    defaults.argtypes = [ctypes.POINTER(_Settings)]
+    settings = _Settings()
+    defaults(ctypes.byref(settings))
+    if any(getattr(settings, name) != value for name, value in _DEFAULTS.items()) or not _agrees(function, settings):
         return None
     return DirectDAQP(function, settings, H, f, A, bupper, blower)
 
@@ -107,7 +120,7 @@ def _release() -> str | None:
         return None
 
 
-def _agrees(function, settings: ctypes.Array) -> bool:
+def _agrees(function, settings: _Settings) -> bool:
     """Whether the direct call solves a small QP with an active constraint exactly as ``daqp.solve`` does."""
     H = np.array([[2.0, 0.5, 0.0], [0.5, 1.0, 0.1], [0.0, 0.1, 3.0]])
     f = np.array([-1.0, 0.3, -0.7])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import abc
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -120,11 +120,18 @@ class Device(abc.ABC):
         """(control, effect) pairs, printed at start and shown as the help overlay."""
         return []
 
-    def _set_twist(self, linear: np.ndarray | list[float], angular: np.ndarray | list[float]) -> None:
-        """Scale raw [-1, 1] input by the sensitivities and clip it into ``command.twist``."""
-        twist = self.command.twist
-        twist[:3] = linear
-        twist[3:] = angular
-        twist[:3] *= self.pos_sensitivity
-        twist[3:] *= self.rot_sensitivity
-        np.clip(twist, -1.0, 1.0, out=twist)
+    def _set_twist(self, linear: Sequence[float], angular: Sequence[float]) -> None:
+        """Scale raw [-1, 1] input by the sensitivities and clip it into ``command.twist``.
+
+        On six Python floats: as exact as numpy's element-wise multiply and clip, at a fraction of their cost per call.
+        """
+        p, r = self.pos_sensitivity, self.rot_sensitivity
+        x, y, z = linear
+        a, b, c = angular
+        self.command.twist[:] = (_unit(float(x) * p), _unit(float(y) * p), _unit(float(z) * p),
+                                 _unit(float(a) * r), _unit(float(b) * r), _unit(float(c) * r))
+
+
+def _unit(value: float) -> float:
+    """``value`` clipped to [-1, 1] as np.clip clips it (NaN passes)."""
+    return -1.0 if value < -1.0 else (1.0 if value > 1.0 else value)

@@ -121,14 +121,9 @@ class TeleopEnv:
         self.params: TaskParams = {}
         self.steps = 0
         self.obs = self._allocate_observations()
-        self._finger_adr = self._finger_qpos_adr()
         self._eef_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, EEF_BODY)
         self._quat = np.zeros(4)
-        self._eef_xyzw = 4 * self._eef_body + np.array([1, 2, 3, 0])  # flat indices into data.xquat
-        qadr, vadr = self._finger_adr
-        self._obs_arrays = tuple(self.obs[key] for key in ("robot0_joint_pos", "robot0_joint_pos_cos", "robot0_joint_pos_sin",
-                                                           "robot0_joint_vel", "robot0_eef_pos", "robot0_eef_quat"))
-        self._obs_arrays += (self.obs["robot0_gripper_qpos"][: qadr.size], self.obs["robot0_gripper_qvel"][: vadr.size])
+        self._copies = self._state_copies()
         self._state_size = mujoco.mj_stateSize(self.model, STATE_INTEGRATION)
 
     # -- episode ---------------------------------------------------------------------------
@@ -330,31 +325,53 @@ class TeleopEnv:
             "robot0_gripper_qpos": 2,
             "robot0_gripper_qvel": 2,
         }
-        shapes.update(self.task.observation_shapes())
-        return {key: np.zeros(size) for key, size in shapes.items()}
+        obs = {key: np.zeros(size) for key, size in shapes.items()}
+        obs.update(self.task.allocate_observations())
+        return obs
 
     def _finger_qpos_adr(self) -> tuple[np.ndarray, np.ndarray]:
         """qpos and qvel addresses of the first two finger joints, in the gripper actuators' order."""
         joints = list(dict.fromkeys(j for a in self.controller.gripper_ids for j in actuator_joints(self.model, a)))[:2]
         return self.model.jnt_qposadr[joints], self.model.jnt_dofadr[joints]
 
-    def _observe(self) -> None:
-        """The observations of the current state, into ``obs`` in place (one ndarray method per key where it can: np.take's wrapper costs more than the copy)."""
+    def _state_copies(self) -> list[tuple[np.ndarray, np.ndarray, slice | np.ndarray]]:
+        """(observation, flat array of ``data``, where in it) for each observation that copies the state.
+
+        The arrays of ``data`` are views held for the env's life (MjData never moves them), which saves
+        the binding's getter on every step.
+        """
         obs, data, arm = self.obs, self.data, self.arm
-        q, q_cos, q_sin, qd, eef, eef_quat, finger_q, finger_qd = self._obs_arrays
-        data.qpos.take(arm.qpos_adr, out=q)
-        np.cos(q, out=q_cos)
-        np.sin(q, out=q_sin)
-        data.qvel.take(arm.dof_adr, out=qd)
-        eef[:] = data.site_xpos[arm.tcp_site_id]
+        qadr, vadr = self._finger_qpos_adr()
+        copies = [
+            (obs["robot0_joint_pos"], data.qpos, arm.qpos_adr),
+            (obs["robot0_joint_vel"], data.qvel, arm.dof_adr),
+            (obs["robot0_eef_pos"], data.site_xpos.reshape(-1), 3 * arm.tcp_site_id + np.arange(3)),
+            (obs["robot0_gripper_qpos"][: qadr.size], data.qpos, qadr),
+            (obs["robot0_gripper_qvel"][: vadr.size], data.qvel, vadr),
+        ]
         if self._eef_body >= 0:  # robosuite 1.5.2: the eef body's quaternion (xyzw), not the site's
-            data.xquat.take(self._eef_xyzw, out=eef_quat)
-        else:
-            quat = self._quat
-            mujoco.mju_mat2Quat(quat, data.site_xmat[arm.tcp_site_id])
+            copies.append((obs["robot0_eef_quat"], data.xquat.reshape(-1), 4 * self._eef_body + np.array([1, 2, 3, 0])))
+        return [(dst, src, _where(adr)) for dst, src, adr in copies]
+
+    def _observe(self) -> None:
+        """The observations of the current state, into ``obs`` in place."""
+        obs, data = self.obs, self.data
+        for dst, src, where in self._copies:
+            dst[:] = src[where]
+        q = obs["robot0_joint_pos"]
+        np.cos(q, out=obs["robot0_joint_pos_cos"])
+        np.sin(q, out=obs["robot0_joint_pos_sin"])
+        if self._eef_body < 0:
+            quat, eef_quat = self._quat, obs["robot0_eef_quat"]
+            mujoco.mju_mat2Quat(quat, data.site_xmat[self.arm.tcp_site_id])
             eef_quat[:3] = quat[1:]
             eef_quat[3] = quat[0]
-        qadr, vadr = self._finger_adr
-        data.qpos.take(qadr, out=finger_q)
-        data.qvel.take(vadr, out=finger_qd)
-        self.task.observe(data, eef, obs)
+        self.task.observe(data, obs["robot0_eef_pos"], obs)
+
+
+def _where(adr: np.ndarray) -> slice | np.ndarray:
+    """Consecutive addresses as a slice (copying through a view costs a third of a take), else as indices."""
+    adr = np.asarray(adr, dtype=np.intp)
+    if adr.size and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size)) and adr[0] >= 0:
+        return slice(int(adr[0]), int(adr[0]) + adr.size)
+    return adr

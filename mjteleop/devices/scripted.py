@@ -156,15 +156,18 @@ class ScriptedExpert(Device):
             goal, yaw_goal, _ = self._goal(observation, eef, obj, obj_yaw, quat)
         self._phase_steps += 1
 
-        linear = [(g - e) * LINEAR_GAIN for g, e in zip(goal, eef)]
-        angular = [w * ANGULAR_GAIN for w in _rotation_to(_multiply(_about_z(yaw_goal), POINTING_DOWN), quat)]
+        (gx, gy, gz), (ex, ey, ez) = goal, eef
+        wx, wy, wz = _rotation_to(_multiply(_about_z(yaw_goal), POINTING_DOWN), quat)
+        twist = [(gx - ex) * LINEAR_GAIN, (gy - ey) * LINEAR_GAIN, (gz - ez) * LINEAR_GAIN,
+                 wx * ANGULAR_GAIN, wy * ANGULAR_GAIN, wz * ANGULAR_GAIN]
         style = self.style
         if style.noise:
-            noise = self._rng.normal(0.0, style.noise, 6).tolist()
-            linear = [v + n for v, n in zip(linear, noise[:3])]
-            angular = [v + n for v, n in zip(angular, noise[3:])]
+            for i, n in enumerate(self._rng.normal(0.0, style.noise, 6).tolist()):
+                twist[i] += n
         speed = style.speed
-        self._set_twist([_clamp(v, speed) for v in linear], [_clamp(v, speed) for v in angular])
+        for i in range(6):
+            twist[i] = _clamp(twist[i], speed)
+        self._set_twist(twist[:3], twist[3:])
         self.command.gripper = self._phases[self.phase].gripper
         return self.command
 

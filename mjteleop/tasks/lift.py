@@ -64,7 +64,7 @@ class Lift(Task):
             reward += 0.25
         return reward / 2.25
 
-    def _observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
+    def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
         obs["cube_pos"][:] = self.cube.position(data)
         xyzw(self.cube.quat(data), obs["cube_quat"])
         np.subtract(obs["cube_pos"], eef_pos, out=obs["gripper_to_cube_pos"])  # robosuite 1.5: cube - eef

@@ -74,7 +74,7 @@ class Stack(Task):
         r_stack = 2.0 if self._a_on_b(data) and not grasped else 0.0
         return max(r_reach, r_lift, r_stack) / 2.0
 
-    def _observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
+    def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
         obs["cubeA_pos"][:] = self.cube_a.position(data)
         obs["cubeB_pos"][:] = self.cube_b.position(data)
         xyzw(self.cube_a.quat(data), obs["cubeA_quat"])

@@ -124,18 +124,21 @@ class Task(abc.ABC):
     def reward(self, data: mujoco.MjData) -> float:
         """robosuite-style staged shaped reward, normalised so success gives 1."""
 
-    def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
-        """Write the object observations, and their concatenation "object", into ``obs`` in place."""
-        self._observe(data, eef_pos, obs)
-        start = 0
+    def allocate_observations(self) -> dict[str, np.ndarray]:
+        """Zeroed object observations, each of ``object_keys`` a view into "object": their concatenation
+        is then up to date as soon as :meth:`observe` writes them, with no copy."""
+        shapes = self.observation_shapes()
+        flat = np.zeros(shapes["object"])
+        views, start = {}, 0
         for key in self.object_keys:
-            n = obs[key].size
-            obs["object"][start : start + n] = obs[key]
-            start += n
+            views[key] = flat[start : start + shapes[key]]
+            start += shapes[key]
+        views["object"] = flat
+        return {key: views[key] if key in views else np.zeros(size) for key, size in shapes.items()}
 
     @abc.abstractmethod
-    def _observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
-        """Write each object observation key into ``obs`` in place."""
+    def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
+        """Write each object observation key into ``obs`` (as :meth:`allocate_observations` made it) in place."""
 
     def observation_shapes(self) -> dict[str, int]:
         """Sizes of this task's object observation keys, including the concatenated "object"."""

@@ -46,6 +46,7 @@ class PoseTarget:
         self._vec = np.zeros(3)
         self._step = np.zeros(6)
         self._scale = np.array([max_translation] * 3 + [max_rotation] * 3)
+        self._scales = self._scale.tolist()
         self._dquat = np.zeros(4)
         self._tmp_quat = np.zeros(4)
         self._goal = np.zeros(3)
@@ -54,6 +55,7 @@ class PoseTarget:
         # The box as it applies now: widened at reset to a start outside it, shrinking back as the target moves in.
         self._lower = np.array(workspace.lower, dtype=float)
         self._upper = np.array(workspace.upper, dtype=float)
+        self._widened = False  # whether that box is wider than the workspace's now
 
     def reset(self, position: np.ndarray, quat: np.ndarray, base_rotation: np.ndarray) -> None:
         """Put the target on the given world pose; twists are read in the base frame given by
@@ -64,13 +66,12 @@ class PoseTarget:
         self._base_rot[:] = base_rotation
         np.minimum(self.workspace.lower, self.position, out=self._lower)
         np.maximum(self.workspace.upper, self.position, out=self._upper)
+        self._widened = self._box_widened()
 
     def apply_twist(self, twist: np.ndarray) -> None:
         """Move by a base-frame twist in [-1, 1]^6; rotation is about the TCP, in base axes."""
         step = self._step
-        np.minimum(twist[:6], 1.0, out=step)  # ufuncs: np.clip's Python wrapper costs more here
-        np.maximum(step, -1.0, out=step)
-        step *= self._scale
+        step[:] = [_unit(v) * s for v, s in zip(twist[:6].tolist(), self._scales)]  # floats: as exact as ufuncs, cheaper on six values
         self.position += self._base_rot @ step[:3]
         rotvec = self._base_rot @ step[3:]
         angle = math.sqrt(rotvec @ rotvec)
@@ -140,9 +141,21 @@ class PoseTarget:
         self.quat[:] = state[3:7]
         self._lower[:] = state[7:10]
         self._upper[:] = state[10:13]
+        self._widened = self._box_widened()
 
     def _clip_to_workspace(self) -> None:
+        """Keep the position in the box, and shrink a box widened at reset toward the workspace's."""
         np.minimum(self.position, self._upper, out=self.position)
         np.maximum(self.position, self._lower, out=self.position)
-        np.maximum(self._lower, np.minimum(self.position, self.workspace.lower), out=self._lower)
-        np.minimum(self._upper, np.maximum(self.position, self.workspace.upper), out=self._upper)
+        if self._widened:  # else the shrinking below leaves the box as it is: skip its four ufuncs
+            np.maximum(self._lower, np.minimum(self.position, self.workspace.lower), out=self._lower)
+            np.minimum(self._upper, np.maximum(self.position, self.workspace.upper), out=self._upper)
+            self._widened = self._box_widened()
+
+    def _box_widened(self) -> bool:
+        return not (np.array_equal(self._lower, self.workspace.lower) and np.array_equal(self._upper, self.workspace.upper))
+
+
+def _unit(value: float) -> float:
+    """``value`` clipped to [-1, 1] as np.clip clips it (NaN passes)."""
+    return -1.0 if value < -1.0 else (1.0 if value > 1.0 else value)

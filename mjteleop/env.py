@@ -20,6 +20,7 @@ from mjteleop.sim.native import native_scene
 from mjteleop.sim.robot import PANDA, Robot
 from mjteleop.sim.scene import Scene
 from mjteleop.tasks import TASKS, Task, TaskParams
+from mjteleop.tasks.task import XYZW, xyzw
 
 if TYPE_CHECKING:  # imported where --controller osc needs it: an IK session starts without the OSC
     from mjteleop.osc import OSCController
@@ -350,7 +351,7 @@ class TeleopEnv:
             (obs["robot0_gripper_qvel"][: vadr.size], data.qvel, vadr),
         ]
         if self._eef_body >= 0:  # robosuite 1.5.2: the eef body's quaternion (xyzw), not the site's
-            copies.append((obs["robot0_eef_quat"], data.xquat.reshape(-1), 4 * self._eef_body + np.array([1, 2, 3, 0])))
+            copies.append((obs["robot0_eef_quat"], data.xquat.reshape(-1), 4 * self._eef_body + XYZW))
         return [(dst, src, _where(adr)) for dst, src, adr in copies]
 
     def _observe(self) -> None:
@@ -362,10 +363,8 @@ class TeleopEnv:
         np.cos(q, out=obs["robot0_joint_pos_cos"])
         np.sin(q, out=obs["robot0_joint_pos_sin"])
         if self._eef_body < 0:
-            quat, eef_quat = self._quat, obs["robot0_eef_quat"]
-            mujoco.mju_mat2Quat(quat, data.site_xmat[self.arm.tcp_site_id])
-            eef_quat[:3] = quat[1:]
-            eef_quat[3] = quat[0]
+            mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.arm.tcp_site_id])
+            xyzw(self._quat, obs["robot0_eef_quat"])
         self.task.observe(data, obs["robot0_eef_pos"], obs)
 
 

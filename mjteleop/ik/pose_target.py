@@ -153,7 +153,9 @@ class PoseTarget:
             self._widened = self._box_widened()
 
     def _box_widened(self) -> bool:
-        return not (np.array_equal(self._lower, self.workspace.lower) and np.array_equal(self._upper, self.workspace.upper))
+        """Whether the box as it applies now is not the workspace's (lists: np.array_equal costs more)."""
+        box = self.workspace
+        return self._lower.tolist() != box.lower.tolist() or self._upper.tolist() != box.upper.tolist()
 
 
 def _unit(value: float) -> float:

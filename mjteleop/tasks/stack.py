@@ -50,9 +50,9 @@ class Stack(Task):
     def _a_on_b(self, data: mujoco.MjData) -> bool:
         """A touches B and rests on top of it (A's centre above B's top, over B's face)."""
         a, b = self.cube_a.position(data), self.cube_b.position(data)
-        above = a[2] > b[2] + HALF_B + 0.5 * HALF_A
-        over = np.linalg.norm(a[:2] - b[:2]) < HALF_B + 0.5 * HALF_A
-        if not (above and over):
+        if not a[2] > b[2] + HALF_B + 0.5 * HALF_A:  # not above: the norm below is not needed
+            return False
+        if not np.linalg.norm(a[:2] - b[:2]) < HALF_B + 0.5 * HALF_A:  # not over
             return False
         contact = data.contact
         g1, g2 = contact.geom1, contact.geom2

@@ -14,10 +14,12 @@ from mjteleop.sim.arm import Arm, actuator_joints
 TaskParams = dict[str, Any]  # JSON-able per-episode parameters (sizes, poses), stored with the episode
 
 
+XYZW = np.array([1, 2, 3, 0])  # where robosuite's (x, y, z, w) are in MuJoCo's (w, x, y, z)
+
+
 def xyzw(wxyz: np.ndarray, out: np.ndarray) -> np.ndarray:
     """MuJoCo's (w, x, y, z) quaternion as robosuite's (x, y, z, w), written into ``out``."""
-    out[:3] = wxyz[1:]
-    out[3] = wxyz[0]
+    out[:] = wxyz[XYZW]
     return out
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import mujoco
@@ -52,12 +53,13 @@ class Stack(Task):
         a, b = self.cube_a.position(data), self.cube_b.position(data)
         if not a[2] > b[2] + HALF_B + 0.5 * HALF_A:  # not above: the norm below is not needed
             return False
-        if not np.linalg.norm(a[:2] - b[:2]) < HALF_B + 0.5 * HALF_A:  # not over
+        apart = a[:2] - b[:2]
+        if not math.sqrt(apart.dot(apart)) < HALF_B + 0.5 * HALF_A:  # not over (np.linalg.norm's sum, without its wrapper)
             return False
         contact = data.contact
-        g1, g2 = contact.geom1, contact.geom2
         a_id, b_id = self.cube_a.geom_id, self.cube_b.geom_id
-        return bool(np.any(((g1 == a_id) & (g2 == b_id)) | ((g1 == b_id) & (g2 == a_id))))
+        touch = {(a_id, b_id), (b_id, a_id)}
+        return any(pair in touch for pair in zip(contact.geom1.tolist(), contact.geom2.tolist()))
 
     def success(self, data: mujoco.MjData) -> bool:
         return self._a_on_b(data) and not self.gripper.grasping(data, self.cube_a.geom_id)

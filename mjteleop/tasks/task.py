@@ -76,6 +76,7 @@ class Gripper:
         for joint in joints:
             body = model.jnt_bodyid[joint]
             self.fingers.append(np.flatnonzero(model.geom_bodyid == body))
+        self._finger_sets = [frozenset(finger.tolist()) for finger in self.fingers]  # sets: np.isin costs more
 
     def grasping(self, data: mujoco.MjData, geom_id: int) -> bool:
         """True when every finger has a contact with ``geom_id``."""
@@ -83,8 +84,9 @@ class Gripper:
             return False
         contact = data.contact
         g1, g2 = contact.geom1, contact.geom2
-        touching = np.concatenate((g2[g1 == geom_id], g1[g2 == geom_id]))
-        return all(np.isin(finger, touching).any() for finger in self.fingers)
+        touching = set(g2[g1 == geom_id].tolist())
+        touching.update(g1[g2 == geom_id].tolist())
+        return all(not finger.isdisjoint(touching) for finger in self._finger_sets)
 
 
 class Task(abc.ABC):

@@ -336,7 +336,8 @@ class TeleopEnv:
         return self.model.jnt_qposadr[joints], self.model.jnt_dofadr[joints]
 
     def _state_copies(self) -> list[tuple[np.ndarray, np.ndarray, slice | np.ndarray]]:
-        """(observation, flat array of ``data``, where in it) for each observation that copies the state.
+        """(observation, flat array of ``data``, where in it) for each observation, the robot's or the task's,
+        that copies the state.
 
         The arrays of ``data`` are views held for the env's life (MjData never moves them), which saves
         the binding's getter on every step.
@@ -352,6 +353,7 @@ class TeleopEnv:
         ]
         if self._eef_body >= 0:  # robosuite 1.5.2: the eef body's quaternion (xyzw), not the site's
             copies.append((obs["robot0_eef_quat"], data.xquat.reshape(-1), 4 * self._eef_body + XYZW))
+        copies += [(obs[key], src, adr) for key, (src, adr) in self.task.state_copies(data).items()]
         return [(dst, src, _where(adr)) for dst, src, adr in copies]
 
     def _observe(self) -> None:

@@ -8,7 +8,7 @@ import mujoco
 import numpy as np
 
 from mjteleop.sim.arm import Arm
-from mjteleop.tasks.task import FreeObject, Task, TaskParams, xyzw, yaw_quat
+from mjteleop.tasks.task import FreeObject, Task, TaskParams, yaw_quat
 
 HALF_SIZE_RANGE = (0.020, 0.022)  # m, drawn per axis
 PLACEMENT_RANGE = 0.03  # m, |x|, |y| around the table centre
@@ -64,7 +64,9 @@ class Lift(Task):
             reward += 0.25
         return reward / 2.25
 
+    def state_copies(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        position, quat = self.cube.pose_sources(data)
+        return {"cube_pos": position, "cube_quat": quat}
+
     def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
-        obs["cube_pos"][:] = self.cube.position(data)
-        xyzw(self.cube.quat(data), obs["cube_quat"])
         np.subtract(obs["cube_pos"], eef_pos, out=obs["gripper_to_cube_pos"])  # robosuite 1.5: cube - eef

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 
 from mjteleop.sim.arm import Arm
-from mjteleop.tasks.task import FreeObject, Task, TaskParams, xyzw, yaw_quat
+from mjteleop.tasks.task import FreeObject, Task, TaskParams, yaw_quat
 
 PLACEMENT_RANGE = 0.08  # m, |x|, |y| around the table centre
 MIN_SEPARATION = 0.1  # m between the cube centres, so they never overlap at reset
@@ -76,11 +76,11 @@ class Stack(Task):
         r_stack = 2.0 if self._a_on_b(data) and not grasped else 0.0
         return max(r_reach, r_lift, r_stack) / 2.0
 
+    def state_copies(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        (a_pos, a_quat), (b_pos, b_quat) = self.cube_a.pose_sources(data), self.cube_b.pose_sources(data)
+        return {"cubeA_pos": a_pos, "cubeA_quat": a_quat, "cubeB_pos": b_pos, "cubeB_quat": b_quat}
+
     def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
-        obs["cubeA_pos"][:] = self.cube_a.position(data)
-        obs["cubeB_pos"][:] = self.cube_b.position(data)
-        xyzw(self.cube_a.quat(data), obs["cubeA_quat"])
-        xyzw(self.cube_b.quat(data), obs["cubeB_quat"])
         # robosuite 1.5: cube - eef and cubeB - cubeA
         np.subtract(obs["cubeA_pos"], eef_pos, out=obs["gripper_to_cubeA"])
         np.subtract(obs["cubeB_pos"], eef_pos, out=obs["gripper_to_cubeB"])

@@ -52,6 +52,10 @@ class FreeObject:
         """World orientation of the body, wxyz (a view)."""
         return data.xquat[self.body_id]
 
+    def pose_sources(self, data: mujoco.MjData) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        """Where ``data`` holds the body's position and its quaternion as xyzw: (flat array, indices) each."""
+        return (data.xpos.reshape(-1), 3 * self.body_id + np.arange(3)), (data.xquat.reshape(-1), 4 * self.body_id + XYZW)
+
     def resize_box(self, model: mujoco.MjModel, half_sizes: np.ndarray) -> None:
         """Set the box's half sizes in place (its visual twin's too), with the bounds collision detection derives from them.
 
@@ -141,8 +145,13 @@ class Task(abc.ABC):
         return {key: views[key] if key in views else np.zeros(size) for key, size in shapes.items()}
 
     @abc.abstractmethod
+    def state_copies(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The object observations that copy ``data``: key -> (flat array of ``data``, indices), copied by the env
+        (with the robot's, in one loop) before :meth:`observe`."""
+
+    @abc.abstractmethod
     def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
-        """Write each object observation key into ``obs`` (as :meth:`allocate_observations` made it) in place."""
+        """Write the other object observation keys into ``obs`` (as :meth:`allocate_observations` made it) in place."""
 
     def observation_shapes(self) -> dict[str, int]:
         """Sizes of this task's object observation keys, including the concatenated "object"."""

@@ -46,7 +46,6 @@ class PoseTarget:
         self._vec = np.zeros(3)
         self._step = np.zeros(6)
         self._scale = np.array([max_translation] * 3 + [max_rotation] * 3)
-        self._scales = self._scale.tolist()
         self._dquat = np.zeros(4)
         self._tmp_quat = np.zeros(4)
         self._goal = np.zeros(3)
@@ -71,7 +70,9 @@ class PoseTarget:
     def apply_twist(self, twist: np.ndarray) -> None:
         """Move by a base-frame twist in [-1, 1]^6; rotation is about the TCP, in base axes."""
         step = self._step
-        step[:] = [_unit(v) * s for v, s in zip(twist[:6].tolist(), self._scales)]  # floats: as exact as ufuncs, cheaper on six values
+        np.minimum(twist[:6], 1.0, out=step)  # ufuncs: np.clip's Python wrapper costs more here
+        np.maximum(step, -1.0, out=step)
+        step *= self._scale
         self.position += self._base_rot @ step[:3]
         rotvec = self._base_rot @ step[3:]
         angle = math.sqrt(rotvec @ rotvec)
@@ -156,8 +157,3 @@ class PoseTarget:
         """Whether the box as it applies now is not the workspace's (lists: np.array_equal costs more)."""
         box = self.workspace
         return self._lower.tolist() != box.lower.tolist() or self._upper.tolist() != box.upper.tolist()
-
-
-def _unit(value: float) -> float:
-    """``value`` clipped to [-1, 1] as np.clip clips it (NaN passes)."""
-    return -1.0 if value < -1.0 else (1.0 if value > 1.0 else value)

@@ -51,6 +51,8 @@ class TeleopIK:
         self.solver = DifferentialIK(ik_model, ik_arm, dt, settings, hand_geoms, obstacle_geoms)
         self.target = PoseTarget(workspace, leash)
         self.tcp_quat = np.zeros(4)
+        self._data: mujoco.MjData | None = None  # the data whose TCP views _frame holds
+        self._frame: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.zeros(9))
 
     def reset(self, data: mujoco.MjData) -> np.ndarray:
         """Put the target on the real TCP and restart the IK from the measured joints."""
@@ -81,6 +83,8 @@ class TeleopIK:
 
     def _read_tcp(self, data: mujoco.MjData) -> np.ndarray:
         """The TCP's world position (a view); its orientation goes into ``tcp_quat``."""
-        position, rotation = self.arm.frame_pose(data)
+        if data is not self._data:  # views into data stay valid for its life: the binding's getters once per data
+            self._data, self._frame = data, self.arm.frame_pose(data)
+        position, rotation = self._frame
         mujoco.mju_mat2Quat(self.tcp_quat, rotation)
         return position

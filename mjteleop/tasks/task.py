@@ -37,6 +37,8 @@ class FreeObject:
         joint = model.body_jntadr[self.body_id]
         self.qpos_adr = int(model.jnt_qposadr[joint])
         self.dof_adr = int(model.jnt_dofadr[joint])
+        self._data: mujoco.MjData | None = None  # the data whose pose views _pose holds
+        self._pose: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.zeros(4))
 
     def place(self, data: mujoco.MjData, position: np.ndarray, quat: np.ndarray) -> None:
         """Put the object at rest at a world pose."""
@@ -46,11 +48,17 @@ class FreeObject:
 
     def position(self, data: mujoco.MjData) -> np.ndarray:
         """World position of the body (a view, current after kinematics)."""
-        return data.xpos[self.body_id]
+        return self._views(data)[0]
 
     def quat(self, data: mujoco.MjData) -> np.ndarray:
         """World orientation of the body, wxyz (a view)."""
-        return data.xquat[self.body_id]
+        return self._views(data)[1]
+
+    def _views(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The body's position and orientation views into ``data``, taken once per data (they stay valid for its life)."""
+        if data is not self._data:
+            self._data, self._pose = data, (data.xpos[self.body_id], data.xquat[self.body_id])
+        return self._pose
 
     def pose_sources(self, data: mujoco.MjData) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
         """Where ``data`` holds the body's position and its quaternion as xyzw: (flat array, indices) each."""

@@ -54,6 +54,7 @@ class PoseTarget:
         # The box as it applies now: widened at reset to a start outside it, shrinking back as the target moves in.
         self._lower = np.array(workspace.lower, dtype=float)
         self._upper = np.array(workspace.upper, dtype=float)
+        self._widened = False  # whether that box is wider than the workspace's now
 
     def reset(self, position: np.ndarray, quat: np.ndarray, base_rotation: np.ndarray) -> None:
         """Put the target on the given world pose; twists are read in the base frame given by
@@ -64,6 +65,7 @@ class PoseTarget:
         self._base_rot[:] = base_rotation
         np.minimum(self.workspace.lower, self.position, out=self._lower)
         np.maximum(self.workspace.upper, self.position, out=self._upper)
+        self._widened = self._box_widened()
 
     def apply_twist(self, twist: np.ndarray) -> None:
         """Move by a base-frame twist in [-1, 1]^6; rotation is about the TCP, in base axes."""
@@ -140,9 +142,18 @@ class PoseTarget:
         self.quat[:] = state[3:7]
         self._lower[:] = state[7:10]
         self._upper[:] = state[10:13]
+        self._widened = self._box_widened()
 
     def _clip_to_workspace(self) -> None:
+        """Keep the position in the box, and shrink a box widened at reset toward the workspace's."""
         np.minimum(self.position, self._upper, out=self.position)
         np.maximum(self.position, self._lower, out=self.position)
-        np.maximum(self._lower, np.minimum(self.position, self.workspace.lower), out=self._lower)
-        np.minimum(self._upper, np.maximum(self.position, self.workspace.upper), out=self._upper)
+        if self._widened:  # else the shrinking below leaves the box as it is: skip its four ufuncs
+            np.maximum(self._lower, np.minimum(self.position, self.workspace.lower), out=self._lower)
+            np.minimum(self._upper, np.maximum(self.position, self.workspace.upper), out=self._upper)
+            self._widened = self._box_widened()
+
+    def _box_widened(self) -> bool:
+        """Whether the box as it applies now is not the workspace's (lists: np.array_equal costs more)."""
+        box = self.workspace
+        return self._lower.tolist() != box.lower.tolist() or self._upper.tolist() != box.upper.tolist()

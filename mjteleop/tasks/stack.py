@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import mujoco
 import numpy as np
 
 from mjteleop.sim.arm import Arm
-from mjteleop.tasks.task import FreeObject, Task, TaskParams, xyzw, yaw_quat
+from mjteleop.tasks.task import FreeObject, Task, TaskParams, yaw_quat
 
 PLACEMENT_RANGE = 0.08  # m, |x|, |y| around the table centre
 MIN_SEPARATION = 0.1  # m between the cube centres, so they never overlap at reset
@@ -50,14 +51,15 @@ class Stack(Task):
     def _a_on_b(self, data: mujoco.MjData) -> bool:
         """A touches B and rests on top of it (A's centre above B's top, over B's face)."""
         a, b = self.cube_a.position(data), self.cube_b.position(data)
-        above = a[2] > b[2] + HALF_B + 0.5 * HALF_A
-        over = np.linalg.norm(a[:2] - b[:2]) < HALF_B + 0.5 * HALF_A
-        if not (above and over):
+        if not a[2] > b[2] + HALF_B + 0.5 * HALF_A:  # not above: the norm below is not needed
+            return False
+        apart = a[:2] - b[:2]
+        if not math.sqrt(apart.dot(apart)) < HALF_B + 0.5 * HALF_A:  # not over (np.linalg.norm's sum, without its wrapper)
             return False
         contact = data.contact
-        g1, g2 = contact.geom1, contact.geom2
         a_id, b_id = self.cube_a.geom_id, self.cube_b.geom_id
-        return bool(np.any(((g1 == a_id) & (g2 == b_id)) | ((g1 == b_id) & (g2 == a_id))))
+        touch = {(a_id, b_id), (b_id, a_id)}
+        return any(pair in touch for pair in zip(contact.geom1.tolist(), contact.geom2.tolist()))
 
     def success(self, data: mujoco.MjData) -> bool:
         return self._a_on_b(data) and not self.gripper.grasping(data, self.cube_a.geom_id)
@@ -74,11 +76,11 @@ class Stack(Task):
         r_stack = 2.0 if self._a_on_b(data) and not grasped else 0.0
         return max(r_reach, r_lift, r_stack) / 2.0
 
-    def _observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
-        obs["cubeA_pos"][:] = self.cube_a.position(data)
-        obs["cubeB_pos"][:] = self.cube_b.position(data)
-        xyzw(self.cube_a.quat(data), obs["cubeA_quat"])
-        xyzw(self.cube_b.quat(data), obs["cubeB_quat"])
+    def state_copies(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        (a_pos, a_quat), (b_pos, b_quat) = self.cube_a.pose_sources(data), self.cube_b.pose_sources(data)
+        return {"cubeA_pos": a_pos, "cubeA_quat": a_quat, "cubeB_pos": b_pos, "cubeB_quat": b_quat}
+
+    def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
         # robosuite 1.5: cube - eef and cubeB - cubeA
         np.subtract(obs["cubeA_pos"], eef_pos, out=obs["gripper_to_cubeA"])
         np.subtract(obs["cubeB_pos"], eef_pos, out=obs["gripper_to_cubeB"])

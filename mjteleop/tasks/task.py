@@ -14,10 +14,12 @@ from mjteleop.sim.arm import Arm, actuator_joints
 TaskParams = dict[str, Any]  # JSON-able per-episode parameters (sizes, poses), stored with the episode
 
 
+XYZW = np.array([1, 2, 3, 0])  # where robosuite's (x, y, z, w) are in MuJoCo's (w, x, y, z)
+
+
 def xyzw(wxyz: np.ndarray, out: np.ndarray) -> np.ndarray:
     """MuJoCo's (w, x, y, z) quaternion as robosuite's (x, y, z, w), written into ``out``."""
-    out[:3] = wxyz[1:]
-    out[3] = wxyz[0]
+    out[:] = wxyz[XYZW]
     return out
 
 
@@ -35,6 +37,8 @@ class FreeObject:
         joint = model.body_jntadr[self.body_id]
         self.qpos_adr = int(model.jnt_qposadr[joint])
         self.dof_adr = int(model.jnt_dofadr[joint])
+        self._data: mujoco.MjData | None = None  # the data whose pose views _pose holds
+        self._pose: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.zeros(4))
 
     def place(self, data: mujoco.MjData, position: np.ndarray, quat: np.ndarray) -> None:
         """Put the object at rest at a world pose."""
@@ -44,11 +48,21 @@ class FreeObject:
 
     def position(self, data: mujoco.MjData) -> np.ndarray:
         """World position of the body (a view, current after kinematics)."""
-        return data.xpos[self.body_id]
+        return self._views(data)[0]
 
     def quat(self, data: mujoco.MjData) -> np.ndarray:
         """World orientation of the body, wxyz (a view)."""
-        return data.xquat[self.body_id]
+        return self._views(data)[1]
+
+    def _views(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """The body's position and orientation views into ``data``, taken once per data (they stay valid for its life)."""
+        if data is not self._data:
+            self._data, self._pose = data, (data.xpos[self.body_id], data.xquat[self.body_id])
+        return self._pose
+
+    def pose_sources(self, data: mujoco.MjData) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+        """Where ``data`` holds the body's position and its quaternion as xyzw: (flat array, indices) each."""
+        return (data.xpos.reshape(-1), 3 * self.body_id + np.arange(3)), (data.xquat.reshape(-1), 4 * self.body_id + XYZW)
 
     def resize_box(self, model: mujoco.MjModel, half_sizes: np.ndarray) -> None:
         """Set the box's half sizes in place (its visual twin's too), with the bounds collision detection derives from them.
@@ -74,6 +88,7 @@ class Gripper:
         for joint in joints:
             body = model.jnt_bodyid[joint]
             self.fingers.append(np.flatnonzero(model.geom_bodyid == body))
+        self._finger_sets = [frozenset(finger.tolist()) for finger in self.fingers]  # sets: np.isin costs more
 
     def grasping(self, data: mujoco.MjData, geom_id: int) -> bool:
         """True when every finger has a contact with ``geom_id``."""
@@ -81,8 +96,9 @@ class Gripper:
             return False
         contact = data.contact
         g1, g2 = contact.geom1, contact.geom2
-        touching = np.concatenate((g2[g1 == geom_id], g1[g2 == geom_id]))
-        return all(np.isin(finger, touching).any() for finger in self.fingers)
+        touching = set(g2[g1 == geom_id].tolist())
+        touching.update(g1[g2 == geom_id].tolist())
+        return all(not finger.isdisjoint(touching) for finger in self._finger_sets)
 
 
 class Task(abc.ABC):
@@ -124,18 +140,26 @@ class Task(abc.ABC):
     def reward(self, data: mujoco.MjData) -> float:
         """robosuite-style staged shaped reward, normalised so success gives 1."""
 
-    def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
-        """Write the object observations, and their concatenation "object", into ``obs`` in place."""
-        self._observe(data, eef_pos, obs)
-        start = 0
+    def allocate_observations(self) -> dict[str, np.ndarray]:
+        """Zeroed object observations, each of ``object_keys`` a view into "object": their concatenation
+        is then up to date as soon as :meth:`observe` writes them, with no copy."""
+        shapes = self.observation_shapes()
+        flat = np.zeros(shapes["object"])
+        views, start = {}, 0
         for key in self.object_keys:
-            n = obs[key].size
-            obs["object"][start : start + n] = obs[key]
-            start += n
+            views[key] = flat[start : start + shapes[key]]
+            start += shapes[key]
+        views["object"] = flat
+        return {key: views[key] if key in views else np.zeros(size) for key, size in shapes.items()}
 
     @abc.abstractmethod
-    def _observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
-        """Write each object observation key into ``obs`` in place."""
+    def state_copies(self, data: mujoco.MjData) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The object observations that copy ``data``: key -> (flat array of ``data``, indices), copied by the env
+        (with the robot's, in one loop) before :meth:`observe`."""
+
+    @abc.abstractmethod
+    def observe(self, data: mujoco.MjData, eef_pos: np.ndarray, obs: dict[str, np.ndarray]) -> None:
+        """Write the other object observation keys into ``obs`` (as :meth:`allocate_observations` made it) in place."""
 
     def observation_shapes(self) -> dict[str, int]:
         """Sizes of this task's object observation keys, including the concatenated "object"."""

@@ -16,6 +16,7 @@ from mjteleop.ik.solver import IKSettings
 from mjteleop.sim.actuation import JointDriver, PDGains, TorqueDriver
 from mjteleop.sim.arm import actuator_joints
 from mjteleop.sim.bundled import bundled_scene
+from mjteleop.sim.indexing import as_slice
 from mjteleop.sim.native import native_scene
 from mjteleop.sim.robot import PANDA, Robot
 from mjteleop.sim.scene import Scene
@@ -354,7 +355,7 @@ class TeleopEnv:
         if self._eef_body >= 0:  # robosuite 1.5.2: the eef body's quaternion (xyzw), not the site's
             copies.append((obs["robot0_eef_quat"], data.xquat.reshape(-1), 4 * self._eef_body + XYZW))
         copies += [(obs[key], src, adr) for key, (src, adr) in self.task.state_copies(data).items()]
-        return [(dst, src, _where(adr)) for dst, src, adr in copies]
+        return [(dst, src, as_slice(adr)) for dst, src, adr in copies]
 
     def _observe(self) -> None:
         """The observations of the current state, into ``obs`` in place."""
@@ -368,11 +369,3 @@ class TeleopEnv:
             mujoco.mju_mat2Quat(self._quat, data.site_xmat[self.arm.tcp_site_id])
             xyzw(self._quat, obs["robot0_eef_quat"])
         self.task.observe(data, obs["robot0_eef_pos"], obs)
-
-
-def _where(adr: np.ndarray) -> slice | np.ndarray:
-    """Consecutive addresses as a slice (copying through a view costs a third of a take), else as indices."""
-    adr = np.asarray(adr, dtype=np.intp)
-    if adr.size and np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size)) and adr[0] >= 0:
-        return slice(int(adr[0]), int(adr[0]) + adr.size)
-    return adr

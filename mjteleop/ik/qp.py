@@ -20,6 +20,7 @@ import numpy as np
 
 from mjteleop.errors import MjteleopError
 from mjteleop.ik.mink_import import mink
+from mjteleop.sim.indexing import view
 
 mink_constants = mink.constants
 mink_frame_task = mink.tasks.frame_task
@@ -218,8 +219,7 @@ class _ConfigurationRows(_Rows):
         self.q = self.bounds[n : 2 * n]
         self.minuend = self.bounds[: 2 * n].reshape(2, n)  # [q_max; q]
         self.subtrahend = self.bounds[n:].reshape(2, n)  # [q; q_min]
-        contiguous = n > 0 and np.array_equal(self.qpos_adr, np.arange(self.qpos_adr[0], self.qpos_adr[0] + n))
-        self.arm_qpos = self.qpos[self.qpos_adr[0] : self.qpos_adr[0] + n] if contiguous else None
+        self.arm_qpos = view(self.qpos, self.qpos_adr)
         self.gain = np.full(2 * n, limit.gain)  # an array: numpy converts a Python scalar on every call
         super().__init__(2 * n)
 

@@ -14,6 +14,7 @@ from mjteleop.ik.mink_import import mink
 from mjteleop.ik.daqp_direct import direct_daqp
 from mjteleop.ik.qp import InPlaceQP
 from mjteleop.sim.arm import Arm
+from mjteleop.sim.indexing import view
 
 
 @dataclass(frozen=True)
@@ -86,9 +87,7 @@ class DifferentialIK:
         self._daqp = direct_daqp(qp.H, qp.c, qp.G, qp.h, qp.lower) if qp.h.size else None
         self._dt = np.full(model.nv, dt)  # an array: numpy converts a Python scalar on every call
         self._qpos = self.configuration.data.qpos
-        adr = arm.qpos_adr
-        contiguous = np.array_equal(adr, np.arange(adr[0], adr[0] + adr.size))
-        self._arm_qpos = self._qpos[adr[0] : adr[0] + adr.size] if contiguous else None
+        self._arm_qpos = view(self._qpos, arm.qpos_adr)
 
     def reset(self, q: np.ndarray) -> None:
         """Restart from the measured arm joint positions."""

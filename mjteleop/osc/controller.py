@@ -19,6 +19,7 @@ import numpy as np
 from mjteleop.osc.opspace import inv, nullspace_torques, task_inertias
 from mjteleop.osc.rotations import axisangle2quat, make_pose, orientation_error, pose_inv, quat2mat
 from mjteleop.sim.arm import Arm, ArmSpecError, name2id
+from mjteleop.sim.indexing import as_slice
 
 def _full_inertia(model: mujoco.MjModel, data: mujoco.MjData, out: np.ndarray) -> None:
     """mj_fullM: the dense joint-space inertia (MuJoCo 4 takes data, MuJoCo 3 the sparse qM)."""
@@ -26,13 +27,6 @@ def _full_inertia(model: mujoco.MjModel, data: mujoco.MjData, out: np.ndarray) -
         mujoco.mj_fullM(model, out, data.qM)
     else:
         mujoco.mj_fullM(model, data, out)
-
-
-def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
-    """Consecutive indices as a slice (views instead of gathered copies), others as they are."""
-    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
-        return slice(int(indices[0]), int(indices[0]) + indices.size)
-    return indices
 
 
 # robosuite's Panda init_qpos (models/robots/manipulators/panda_robot.py): the null-space target of its playback.
@@ -115,7 +109,7 @@ class OSCController:
         self.qpos_index = self.arm.qpos_adr
         self.qvel_index = self.arm.dof_adr
         self.actuators = self.arm.actuator_ids
-        self._ctrl = _as_slice(self.actuators)
+        self._ctrl = as_slice(self.actuators)
         self.ctrl_low = model.actuator_ctrlrange[self.actuators, 0].copy()
         self.ctrl_high = model.actuator_ctrlrange[self.actuators, 1].copy()
         self.gripper = GripperRamp(model, gripper_ids, config)
@@ -132,7 +126,7 @@ class OSCController:
         nv = model.nv
         self._jac, self._base_jac = np.zeros((6, nv)), np.zeros((6, nv))  # grip site's, base site's: position rows, rotation rows
         self._full_mass = np.zeros((nv, nv))
-        self._dofs, self._qpos = _as_slice(self.qvel_index), _as_slice(self.qpos_index)
+        self._dofs, self._qpos = as_slice(self.qvel_index), as_slice(self.qpos_index)
         self.goal_pos = np.zeros(3)  # in the origin frame
         self.goal_ori = np.eye(3)
         self.torques = np.zeros(self.arm.dof)  # the last unclipped arm torques

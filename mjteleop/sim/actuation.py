@@ -17,6 +17,7 @@ import numpy as np
 
 from mjteleop.errors import MjteleopError
 from mjteleop.sim.arm import Arm, subtree
+from mjteleop.sim.indexing import view
 
 POSITION, MOTOR, OTHER = "position servo", "torque motor", "other"
 DRIVERS = ("native", "python")  # how torque motors get their joint PD: MuJoCo's actuators, or Python each physics step
@@ -111,8 +112,7 @@ class JointDriver(abc.ABC):
         self._still = np.zeros(arm.dof)
         self._next = substeps  # index of the ramp point advance() writes next
         ids = arm.actuator_ids
-        contiguous = np.array_equal(ids, np.arange(ids[0], ids[0] + ids.size))
-        self._ctrl = data.ctrl[ids[0] : ids[0] + ids.size] if contiguous else None
+        self._ctrl = view(data.ctrl, ids)
         if gripper_actuators is None:
             gripper_actuators = [arm.gripper_actuator_id] if arm.gripper_actuator_id >= 0 else []
         self.gripper_ids = np.array(gripper_actuators, dtype=int)
@@ -122,7 +122,7 @@ class JointDriver(abc.ABC):
         self._gripper_open, self._gripper_closed = ends[:, 0].copy(), ends[:, 1].copy()
         self._gripper_span = self._gripper_closed - self._gripper_open
         self._gripper_tmp = np.zeros(self.gripper_ids.size)
-        self._gripper_ctrl = _view(data.ctrl, self.gripper_ids)  # a view of data.ctrl when the grippers are a contiguous run
+        self._gripper_ctrl = view(data.ctrl, self.gripper_ids)  # a view of data.ctrl when the grippers are a contiguous run
         self._fresh_forces = self.state_dependent and model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4
 
     def reset(self, targets: np.ndarray, gripper: float) -> None:
@@ -303,13 +303,13 @@ class TorqueDriver(JointDriver):
         self._tau = np.zeros(arm.dof)
         self._tmp = np.zeros(arm.dof)
         self._full = np.zeros((model.nv, model.nv))
-        dofs = _view(np.arange(model.nv), arm.dof_adr)  # a contiguous run of dofs: a slice, not a copy by index
+        dofs = view(np.arange(model.nv), arm.dof_adr)  # a contiguous run of dofs: a slice, not a copy by index
         self._block = (slice(dofs[0], dofs[-1] + 1),) * 2 if dofs is not None else np.ix_(arm.dof_adr, arm.dof_adr)
         # Views into data where the arm's entries are contiguous (the usual case): no copies per substep.
-        self._qpos = _view(data.qpos, arm.qpos_adr)
-        self._qvel = _view(data.qvel, arm.dof_adr)
-        self._bias = _view(data.qfrc_bias, arm.dof_adr)
-        self._gravcomp = _view(data.qfrc_gravcomp, arm.dof_adr) if np.any(model.body_gravcomp) else None
+        self._qpos = view(data.qpos, arm.qpos_adr)
+        self._qvel = view(data.qvel, arm.dof_adr)
+        self._bias = view(data.qfrc_bias, arm.dof_adr)
+        self._gravcomp = view(data.qfrc_gravcomp, arm.dof_adr) if np.any(model.body_gravcomp) else None
         self._unit_gain = bool(np.all(self._ctrl_per_torque == 1.0))
         limited = model.actuator_ctrllimited[ids].astype(bool)
         self._ctrl_low = np.where(limited, model.actuator_ctrlrange[ids, 0], -np.inf)
@@ -369,13 +369,6 @@ class TorqueDriver(JointDriver):
         with np.errstate(divide="ignore", invalid="ignore"):
             room = np.where(pd > 0, (self._ctrl_high - hold) / pd, np.where(pd < 0, (self._ctrl_low - hold) / pd, np.inf))
         return float(np.clip(np.min(room), 0.0, 1.0))
-
-
-def _view(array: np.ndarray, index: np.ndarray) -> np.ndarray | None:
-    """``array[index]`` as a view when ``index`` is a contiguous run, else None."""
-    if index.size and np.array_equal(index, np.arange(index[0], index[0] + index.size)):
-        return array[index[0] : index[0] + index.size]
-    return None
 
 
 def make_driver(

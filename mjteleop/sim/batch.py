@@ -6,6 +6,8 @@ import mujoco
 import mujoco.rollout
 import numpy as np
 
+from mjteleop.sim.indexing import as_slice
+
 _PHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value  # what rollout sets data from before the first physics step
 _USER = mujoco.mjtState.mjSTATE_USER.value  # the user inputs rollout writes before each physics step (ctrl first)
 
@@ -32,9 +34,7 @@ class PhysicsBatch:
         self.inputs = np.zeros((steps, mujoco.mj_stateSize(model, _USER)))  # before each physics step; ctrl is columns :nu
         self._first = self.inputs[0]
         self._rest = self.inputs[1:]
-        first = int(actuators[0])
-        contiguous = np.array_equal(actuators, np.arange(first, first + actuators.size))
-        self._columns = slice(first, first + actuators.size) if contiguous else np.asarray(actuators)
+        self._columns = as_slice(actuators)
         self._warnings = data.warning.number  # a view of data's warning counters
         self._no_warnings = bytes(self._warnings.nbytes)
 

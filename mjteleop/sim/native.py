@@ -30,9 +30,10 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from mjteleop.sim.actuation import MOTOR, ActuationError, PDGains, TorqueDriver, _view, actuator_kind
+from mjteleop.sim.actuation import MOTOR, ActuationError, PDGains, TorqueDriver, actuator_kind
 from mjteleop.sim.arm import Arm, joint_actuators
 from mjteleop.sim.batch import PhysicsBatch
+from mjteleop.sim.indexing import view
 from mjteleop.sim.scene import Scene
 
 DRIVE_TENDON = "mjteleop_drive{}"  # the run-time model's tendons, one per arm joint
@@ -194,7 +195,7 @@ class NativeTorqueDriver(TorqueDriver):
         model.actuator_forcelimited[ids] = 0
         self._chol = np.zeros((n, n))
         self._hold = np.zeros(model.nv)
-        self._hold_arm = _view(self._hold, arm.dof_adr)
+        self._hold_arm = view(self._hold, arm.dof_adr)
         self._lead = self.kd / self.kp  # ctrl = W^T (q* + kd / kp * qd*)
         self._lead_velocity = np.zeros(n)
         self._rows = np.zeros((substeps, n))

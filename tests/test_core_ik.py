@@ -402,25 +402,40 @@ def test_a_daqp_whose_structs_are_not_known_is_called_through_daqp_solve_with_th
     assert same == len(targets["direct"]) == len(targets["wrapped"])
 
 
-@pytest.mark.parametrize("task", ["lift", "stack"])
-def test_collision_pairs_skipped_by_their_anchor_bound_are_out_of_range(task):
-    env = TeleopEnv(task)
+def _hil_lift() -> TeleopEnv:
+    """Lift with gym-hil 0.1.14's Panda and 2F-85: mesh geoms on the hand, 15 collision pairs with the table."""
+    from side_env import GYM_HIL
+    from mjteleop.sim.compose import RobotOptions, task_scene
+
+    xml = GYM_HIL.extracted() / "gym_hil" / "assets" / "panda.xml"
+    scene, robot, _ = task_scene("lift", RobotOptions(robot_xml=str(xml), ee_site="pinch"))
+    return TeleopEnv("lift", robot=robot, scene=scene)
+
+
+@pytest.mark.parametrize("task", ["lift", "stack", "gym-hil lift"])
+def test_collision_pairs_skipped_by_their_bounds_are_out_of_range(task):
+    env = _hil_lift() if task == "gym-hil lift" else TeleopEnv(task)
+    task = task.split()[-1]  # the scripted expert's task
     solver = env.ik.solver
     rows = next(block for block in solver.qp.rows if type(block).__name__ == "_CollisionRows")
     model, data = solver.model, solver.configuration.data
     distmax = rows.limit.collision_detection_distance
-    pair_skips, group_skips, wrong = 0, 0, 0
+    pair_skips, group_skips, measured, wrong = 0, 0, 0, 0
     for q, *_ in _recorded_solves(env, task, 400, random_commands=False):
         solver.configuration.update(q)
         for group in rows.groups:
-            gap = group.gap()
-            for pair_limit, _, geom1, geom2, *_ in group.members:
-                if gap > pair_limit:
-                    group_skips += gap > group.limit
-                    pair_skips += gap <= group.limit  # skipped by the pair's own bound, not the group's
-                    wrong += abs(mujoco.mj_geomDistance(model, data, geom1, geom2, distmax, None) - distmax) >= 1e-12
-    print(f"{task}: {group_skips} pairs skipped with their group, {pair_skips} by their own bound; "
-          f"{wrong} of them within the detection distance")
+            group_out = group.gap() > group.limit
+            beyond, heights = group.heights()
+            for reach, index, _, geom1, geom2, *_ in group.members:
+                height = heights[index]
+                out = mujoco.mj_geomDistance(model, data, geom1, geom2, distmax, None)
+                skipped = group_out or height - beyond > reach
+                group_skips += group_out
+                pair_skips += skipped and not group_out  # skipped by the pair's own bound, not the group's
+                measured += not skipped
+                wrong += skipped and abs(out - distmax) >= 1e-12
+    print(f"{task}: {group_skips} pairs skipped with their group, {pair_skips} by their own bound, {measured} measured; "
+          f"{wrong} of the skipped within the detection distance")
     assert wrong == 0
     assert pair_skips > 100 and group_skips > 100
 

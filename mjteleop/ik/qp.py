@@ -279,7 +279,8 @@ class _CollisionRows(_Rows):
         super().bind(G, h)
         h[:] = np.inf
         for group in self.groups:  # everything a pair's row needs, looked up once
-            group.members = [(limit, row, *self.pairs[row], G[row]) for limit, row in zip(group.limits, group.rows)]
+            group.members = [(reach, index, row, *self.pairs[row], G[row])
+                             for reach, index, row in zip(group.reaches, group.indices, group.rows)]
         self.G_rows = list(G)
 
     def update(self) -> None:
@@ -293,11 +294,11 @@ class _CollisionRows(_Rows):
             mujoco.mj_geomDistance, mujoco.mj_jac, np.subtract, mujoco.mju_normalize3, np.dot)
         written = []
         for group in self.groups:
-            gap = group.gap()
-            if gap > group.limit:
+            if group.gap() > group.limit:
                 continue
-            for pair_limit, row, geom1, geom2, body1, body2, static1, G_row in group.members:
-                if gap > pair_limit:  # this pair's moving geom is out of range (its bound from the group's anchor)
+            beyond, heights = group.heights()
+            for reach, index, row, geom1, geom2, body1, body2, static1, G_row in group.members:
+                if heights[index] - beyond > reach:  # this pair's moving geom is out of range (separated along one direction)
                     continue
                 dist = geom_distance(model, data, geom1, geom2, distmax, fromto)
                 if abs(dist - distmax) < 1e-12:
@@ -326,41 +327,52 @@ class _CollisionRows(_Rows):
 
 
 class _PairGroup:
-    """Collision pairs between the geoms of one weld and one other geom, behind one distance test.
+    """Collision pairs between the geoms of one weld and one other geom, behind two distance tests.
 
-    The test measures how far one of the weld's geoms (the anchor, the one nearest the middle of
+    The first measures how far one of the weld's geoms (the anchor, the one nearest the middle of
     them all, whose world position MuJoCo's kinematics already gives) is from the other geom, as
     a "gap" in units that need no square root. Each pair's moving geom is rigid with the anchor,
     so the anchor's distance minus the geom's offset from it and its bounding radius bounds the
-    geom's distance from below: a pair is out of range when the gap exceeds its limit, the group
-    when the gap exceeds the largest of them.
+    geom's distance from below: the whole group is out of range when the gap exceeds the largest
+    of those limits. Otherwise the second test takes a direction that separates the anchor from
+    the other geom (the box face it is beyond, the plane's normal, or the line between the centres)
+    and projects every moving geom's centre on it in one call: a geom whose bounding sphere lies
+    more than the detection distance beyond the other geom along it is out of range.
     """
 
-    def __init__(self, rows: list[int], model: mujoco.MjModel, data: mujoco.MjData, anchor: int, reaches: list[float],
-                 other: int) -> None:
+    def __init__(self, rows: list[int], model: mujoco.MjModel, data: mujoco.MjData, anchor: int, moving: list[int],
+                 offsets: list[float], reach: float, other: int) -> None:
         self.rows = rows
-        self.members: list[tuple] = []  # (limit, row, geom1, geom2, body1, body2, geom1 static, G row), set by bind
+        self.members: list[tuple] = []  # (reach, index, row, geom1, geom2, body1, body2, geom1 static, G row), set by bind
         self.anchor_xpos = data.geom_xpos[anchor]
         self.other_xmat, self.other_xpos = data.geom_xmat[other], data.geom_xpos[other]
         kind = int(model.geom_type[other])
         self.box = model.geom_size[other].tolist() if kind == int(mujoco.mjtGeom.mjGEOM_BOX) else None
         self.plane = kind == int(mujoco.mjtGeom.mjGEOM_PLANE)
-        other_radius = float(model.geom_rbound[other])
+        self.other_radius = other_radius = float(model.geom_rbound[other])
+        radii = model.geom_rbound[moving].tolist()
         # a moving geom without a bounding sphere (a plane), or a sphere test against an unbounded geom (a height
         # field): never skipped
-        self.unbounded = not all(np.isfinite(reaches)) or (self.box is None and not self.plane and other_radius <= 0.0)
+        self.unbounded = not all(r > 0.0 for r in radii) or (self.box is None and not self.plane and other_radius <= 0.0)
+        reaches = [offset + radius + reach for offset, radius in zip(offsets, radii)]  # from the anchor
         if self.plane:  # the gap is the anchor's height above the plane
-            self.limits = list(reaches)
+            limits = reaches
         elif self.box is None:  # the squared distance between the centres
-            self.limits = [(reach + other_radius) ** 2 for reach in reaches]
+            limits = [(r + other_radius) ** 2 for r in reaches]
         else:  # the squared distance from the anchor to the box
-            self.limits = [reach * reach for reach in reaches]
-        if self.unbounded:
-            self.limits = [np.inf] * len(rows)
-        self.limit = max(self.limits)
+            limits = [r * r for r in reaches]
+        self.limit = np.inf if self.unbounded else max(limits)
+        self.reaches = [radius + reach for radius in radii]  # how far beyond the other geom a centre may be, in range
         # a static geom's pose never changes: read it once (data holds the kinematics of _pair_groups)
         static = model.body_weldid[model.geom_bodyid[other]] == 0
         self.other_pose = (data.geom_xpos[other].tolist(), data.geom_xmat[other].tolist()) if static else None
+        first, last = min(moving), max(moving)
+        self._centres = data.geom_xpos[first : last + 1]  # a view of every geom between them: one product for all
+        self.indices = [geom - first for geom in moving]  # of each pair's moving geom in it
+        self._direction = np.empty(3)
+        self._heights = np.empty(last + 1 - first)
+        self._unknown = [-np.inf] * (last + 1 - first)  # no separating direction: every pair is measured
+        self._local: tuple = ()  # the anchor relative to the other geom, from the last gap()
 
     def gap(self) -> float:
         """The anchor's distance measure from the other geom (-inf when nothing can be skipped)."""
@@ -370,10 +382,13 @@ class _PairGroup:
         o, m = self.other_pose if self.other_pose is not None else (self.other_xpos.tolist(), self.other_xmat.tolist())
         x, y, z = a[0] - o[0], a[1] - o[1], a[2] - o[2]  # the anchor relative to the other geom
         if self.box is None and not self.plane:
-            return x * x + y * y + z * z
+            gap = x * x + y * y + z * z
+            self._local = (x, y, z, gap, o, m)
+            return gap
         u = m[0] * x + m[3] * y + m[6] * z  # into the other geom's frame
         v = m[1] * x + m[4] * y + m[7] * z
         w = m[2] * x + m[5] * y + m[8] * z
+        self._local = (u, v, w, 0.0, o, m)
         if self.plane:  # height above the plane (its z axis)
             return w
         gap = 0.0  # squared distance from the anchor to the box
@@ -383,10 +398,41 @@ class _PairGroup:
                 gap += excess * excess
         return gap
 
+    def heights(self) -> tuple[float, list[float]]:
+        """(b, [d . c]) for a unit direction d along which the other geom lies below b and each moving geom's
+        centre c (from the last :meth:`gap`): a geom is at least d . c - b - its radius from the other geom."""
+        if self.unbounded:
+            return 0.0, self._unknown
+        p, q, r, gap, o, m = self._local
+        if self.plane:  # the plane's normal
+            d = (m[2], m[5], m[8])
+            below = 0.0
+        elif self.box is None:  # from the other geom's centre toward the anchor, beyond its bounding sphere
+            if gap <= 0.0:
+                return 0.0, self._unknown
+            norm = gap ** 0.5
+            d = (p / norm, q / norm, r / norm)
+            below = self.other_radius
+        else:  # the box's face the anchor is farthest beyond
+            axis, local, excess = 0, p, abs(p) - self.box[0]
+            if abs(q) - self.box[1] > excess:
+                axis, local, excess = 1, q, abs(q) - self.box[1]
+            if abs(r) - self.box[2] > excess:
+                axis, local, excess = 2, r, abs(r) - self.box[2]
+            if excess <= 0.0:  # the anchor is inside the box
+                return 0.0, self._unknown
+            sign = 1.0 if local > 0.0 else -1.0
+            d = (sign * m[axis], sign * m[3 + axis], sign * m[6 + axis])
+            below = self.box[axis]
+        direction = self._direction
+        direction[0], direction[1], direction[2] = d
+        np.dot(self._centres, direction, out=self._heights)
+        return below + d[0] * o[0] + d[1] * o[1] + d[2] * o[2], self._heights.tolist()
+
 
 def _pair_groups(model: mujoco.MjModel, data: mujoco.MjData, pairs: list[tuple[int, int]], reach: float) -> list[_PairGroup]:
-    """Group the pairs by (weld of the moving geom, other geom); each pair's reach is how far its moving geom's
-    bounding sphere, grown by ``reach``, extends from the group's anchor."""
+    """Group the pairs by (weld of the moving geom, other geom); a pair is out of range when its moving geom's
+    bounding sphere, grown by ``reach``, is clear of the other geom."""
     mujoco.mj_kinematics(model, data)
     weld = model.body_weldid[model.geom_bodyid]
     by_key: dict[tuple[int, int], list[tuple[int, int]]] = {}
@@ -396,11 +442,9 @@ def _pair_groups(model: mujoco.MjModel, data: mujoco.MjData, pairs: list[tuple[i
     groups = []
     for (_, other), members in by_key.items():
         rows = [row for row, _ in members]
-        moving = np.array([geom for _, geom in members])
+        moving = [geom for _, geom in members]
         centres = data.geom_xpos[moving]  # rigid with each other: any configuration gives their offsets
-        anchor = int(moving[np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1))])
-        bounds = model.geom_rbound[moving]
-        offsets = np.linalg.norm(centres - data.geom_xpos[anchor], axis=1)
-        reaches = [float(r) + reach if bound > 0.0 else np.inf for r, bound in zip(offsets + bounds, bounds)]
-        groups.append(_PairGroup(rows, model, data, anchor, reaches, int(other)))
+        anchor = moving[int(np.argmin(np.linalg.norm(centres - centres.mean(axis=0), axis=1)))]
+        offsets = np.linalg.norm(centres - data.geom_xpos[anchor], axis=1).tolist()
+        groups.append(_PairGroup(rows, model, data, anchor, moving, offsets, reach, int(other)))
     return groups

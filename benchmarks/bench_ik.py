@@ -18,8 +18,6 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
-import json
-import os
 import math
 import pstats
 import shutil
@@ -41,6 +39,7 @@ from mjteleop.ik.kinematic_model import kinematic_model
 from mjteleop.ik.solver import DifferentialIK
 from mjteleop.ik.teleop import TeleopIK
 from mjteleop.sim.robot import hand_geoms
+from bench_ab import run as run_in_tree  # benchmarks/bench_ab.py: a fresh interpreter with a tree first on the path
 from table import print_table  # benchmarks/table.py, beside this script
 
 VARIANTS = ("before", "after")
@@ -299,14 +298,15 @@ def _short(frame: str) -> str:
 
 AB_CHILD = r"""
 import json, sys
-sys.path.insert(0, sys.argv[1])
+import numpy as np
+sys.path.insert(0, sys.argv[2])  # this checkout's benchmarks: the same timing code for both trees
 from bench_ik import timed_loop
 from mjteleop.env import TeleopEnv
 env = TeleopEnv("lift")
 timed_loop(env, 200)
-times, targets, _, _ = timed_loop(env, int(sys.argv[2]))
+times, targets, _, _ = timed_loop(env, int(sys.argv[3]))
 print(json.dumps({"median": float(np.median(times)), "p99": float(np.percentile(times, 99)), "targets": targets.tolist()}))
-""".replace("import json, sys", "import json, sys\nimport numpy as np")
+"""
 
 
 def ab(old: Path, new: Path, rounds: int, steps: int) -> None:
@@ -318,10 +318,7 @@ def ab(old: Path, new: Path, rounds: int, steps: int) -> None:
     for round_ in range(rounds):
         order = (("old", old), ("new", new)) if round_ % 2 == 0 else (("new", new), ("old", old))
         for name, tree in order:
-            env = dict(os.environ, PYTHONPATH=str(tree))
-            out = subprocess.run([sys.executable, "-c", AB_CHILD, here, str(steps)], capture_output=True, text=True,
-                                 check=True, env=env, cwd=tree.parent).stdout
-            results[name].append(json.loads(out.splitlines()[-1]))
+            results[name].append(run_in_tree(tree, AB_CHILD, here, str(steps))[0])
     rows = []
     for name, tree in (("old", old), ("new", new)):
         runs = results[name]
